@@ -1,0 +1,264 @@
+"""Contraction-theory (CT) saturated controller with disturbance observer, eqs. (15), (18)-(26).
+
+A dynamic controller in the Drake style: own state ``(xi_x, xi_y, tau_cu, tau_cr)``
+(:class:`CTState`), a continuous-time :func:`derivative`, an :func:`output` that depends only on
+the own state, and a forward-Euler :func:`step` the simulator calls once per physics step.
+
+    e2    = eta_1 - eta_d,   e2' = eta_2 - eta_d'                               (18)
+    S     = e2' + K2 e2                                                        (18)
+    Delta_hat = xi + K1 eta_2,  xi' = -K1 (Phi + g sigma(tau_c) + Delta_hat)   (15)
+    mu tau_c' = -g^T (K3 S + Phi + Delta_hat + g sigma(tau_c) - eta_d'' + K2 e2')  (26)
+    tau   = sigma(tau_c, tau_max)                                              (26)
+
+Units: SI. eta in m, eta' in m/s, Phi/Delta in m/s^2, tau_cu and tau_u in N, tau_cr and tau_r
+in N m, gains K1, K2, K3 in 1/s. ``mu`` is the paper's scalar; dimensionally it is s/kg^2 in
+the surge row of (26) and s/(kg m)^2 in the yaw row, so only its number is meaningful.
+``meas`` is the plant state ``(x, y, psi, u, v, r)`` (m, m, rad, m/s, m/s, rad/s); ``ref`` a
+:class:`auv_mj.trajectories.Reference`. See ``docs/controllers.md`` for the derivation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from auv_mj.params import REMUS100, VehicleParams
+from auv_mj.trajectories import Reference
+from controllers.transform import transform
+
+Vec2 = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class CTParams:
+    """Gains of eqs. (6), (15), (18), (21)/(26) and the actuator limits of eq. (5).
+
+    ``l``: reference-point distance of eq. (6), m. ``K1``: observer gain of eq. (15), 1/s.
+    ``K2``: error gain of eq. (18), 1/s. ``K3``: S gain of eq. (21), 1/s. ``mu``: singular
+    perturbation parameter of eq. (21). ``tau_u_max`` (N), ``tau_r_max`` (N m): eq. (5).
+    ``vehicle``: the model the controller assumes (Phi and g); the plant may differ.
+    """
+
+    l: float  # noqa: E741  (the paper's symbol)
+    K1: float
+    K2: float
+    K3: float
+    mu: float
+    tau_u_max: float
+    tau_r_max: float
+    vehicle: VehicleParams = REMUS100
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if f.name == "vehicle":
+                if not isinstance(self.vehicle, VehicleParams):
+                    raise ValueError(f"ct.vehicle must be a VehicleParams, got {self.vehicle!r}")
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"ct.{f.name} must be a number, got {value!r}")
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"ct.{f.name} must be finite and > 0, got {value!r}")
+
+    @property
+    def tau_max(self) -> Vec2:
+        """(tau_u,max N, tau_r,max N m)."""
+        return self.tau_u_max, self.tau_r_max
+
+    def replace(self, **changes: object) -> CTParams:
+        return dataclasses.replace(self, **changes)
+
+
+CASE1 = CTParams(l=0.35, K1=10.0, K2=0.024, K3=500.0, mu=0.01, tau_u_max=30.0, tau_r_max=30.0)
+"""Table 1, Case 1 (trajectory 1)."""
+
+CASE3 = CTParams(l=0.25, K1=50.0, K2=0.08, K3=500.0, mu=0.02, tau_u_max=30.0, tau_r_max=25.0)
+"""Table 2, Case 3 (trajectory 2)."""
+
+
+class CTState(NamedTuple):
+    """Own state: observer auxiliary xi (m/s^2) and unsaturated command tau_c (N, N m).
+
+    Also used for its time derivative (:func:`derivative` returns a CTState of rates).
+    """
+
+    xi_x: float = 0.0
+    xi_y: float = 0.0
+    tau_cu: float = 0.0
+    tau_cr: float = 0.0
+
+
+def initial_state(params: CTParams | None = None) -> CTState:
+    """xi(0) = 0, tau_c(0) = 0 as in Tables 1-2 (``params`` accepted for a uniform API)."""
+    del params
+    return CTState()
+
+
+class CTInfo(NamedTuple):
+    """Signals for logging, all at the step's start time (SI units)."""
+
+    tau_c: Vec2  # unsaturated command (N, N m)
+    tau: Vec2  # applied sigma(tau_c) (N, N m), eq. (26)
+    delta_hat: Vec2  # DO estimate, eq. (15) (m/s^2)
+    S: Vec2  # eq. (18) (m/s)
+    e2: Vec2  # eta_1 - eta_d (m)
+    e2_dot: Vec2  # eta_2 - eta_d' (m/s)
+    eta1: Vec2  # reference point (x_r, y_r), eq. (6) (m)
+    eta2: Vec2  # (x_r', y_r'), eq. (7) (m/s)
+
+
+def output(state: CTState, params: CTParams) -> Vec2:
+    """Applied input (tau_u N, tau_r N m) = sigma(tau_c, tau_max), eqs. (5)/(26).
+
+    Depends on the own state only, not directly on the measurement.
+    """
+    tu, tr = params.tau_u_max, params.tau_r_max
+    return tu * math.tanh(state.tau_cu / tu), tr * math.tanh(state.tau_cr / tr)
+
+
+def _evaluate(
+    meas: Sequence[float],
+    ref: Reference,
+    state: CTState,
+    params: CTParams,
+    delta: Vec2 | None,
+) -> tuple[CTState, Vec2, CTInfo]:
+    p = params.vehicle
+    ell, K1, K2 = params.l, params.K1, params.K2
+    tr_ = transform(meas, ell, p)  # eqs. (6), (7), (9), (11)-(13)
+    c, s = tr_.cos_psi, tr_.sin_psi
+    e2x, e2y = tr_.x_r - ref.x, tr_.y_r - ref.y
+    e2dx, e2dy = tr_.xr_dot - ref.x_dot, tr_.yr_dot - ref.y_dot
+    Sx, Sy = e2dx + K2 * e2x, e2dy + K2 * e2y  # eq. (18)
+
+    tau_u, tau_r = output(state, params)  # eq. (26), second line
+    a, b = tau_u / p.m11, ell * tau_r / p.m33
+    gsx, gsy = a * c - b * s, a * s + b * c  # g(psi) sigma(tau_c), eq. (14)
+
+    dhx = state.xi_x + K1 * tr_.xr_dot  # eq. (15)
+    dhy = state.xi_y + K1 * tr_.yr_dot
+    xi_dx = -K1 * (tr_.phi_x + gsx + dhx)  # eq. (15)
+    xi_dy = -K1 * (tr_.phi_y + gsy + dhy)
+
+    dx, dy = (dhx, dhy) if delta is None else delta  # eq. (26) uses Delta_hat, (21) Delta
+    wx = params.K3 * Sx + tr_.phi_x + dx + gsx - ref.x_ddot + K2 * e2dx  # eq. (21)/(26)
+    wy = params.K3 * Sy + tr_.phi_y + dy + gsy - ref.y_ddot + K2 * e2dy
+    inv_mu = 1.0 / params.mu
+    tcu_d = -inv_mu * (wx * c + wy * s) / p.m11  # -g^T w / mu
+    tcr_d = -inv_mu * ell * (-wx * s + wy * c) / p.m33
+
+    info = CTInfo(
+        (state.tau_cu, state.tau_cr),
+        (tau_u, tau_r),
+        (dhx, dhy),
+        (Sx, Sy),
+        (e2x, e2y),
+        (e2dx, e2dy),
+        (tr_.x_r, tr_.y_r),
+        (tr_.xr_dot, tr_.yr_dot),
+    )
+    return CTState(xi_dx, xi_dy, tcu_d, tcr_d), (tau_u, tau_r), info
+
+
+def derivative(
+    meas: Sequence[float],
+    ref: Reference,
+    state: CTState,
+    params: CTParams,
+    *,
+    delta: Vec2 | None = None,
+) -> CTState:
+    """Own-state time derivative (xi', tau_c'): eqs. (15) and (26).
+
+    ``delta`` (m/s^2), if given, replaces Delta_hat in the tau_c law: the ideal controller of
+    eq. (21) with the true Delta (the observer still runs and its rate is still returned).
+    """
+    rate, _, _ = _evaluate(meas, ref, state, params, delta)
+    return rate
+
+
+def step(
+    meas: Sequence[float],
+    ref: Reference,
+    state: CTState,
+    params: CTParams,
+    dt: float,
+) -> tuple[Vec2, CTState, CTInfo]:
+    """One control period of length ``dt`` (s), measurement held: forward Euler.
+
+    Returns ``(command, new_state, info)``: ``command = output(state)`` is the input to apply
+    over [t, t + dt) (sigma of the state at t, so the plant and the controller advance as one
+    explicit Euler step of the interconnection), ``new_state = state + dt * derivative``.
+    """
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0, got {dt!r}")
+    rate, command, info = _evaluate(meas, ref, state, params, None)
+    new_state = CTState(
+        state.xi_x + dt * rate.xi_x,
+        state.xi_y + dt * rate.xi_y,
+        state.tau_cu + dt * rate.tau_cu,
+        state.tau_cr + dt * rate.tau_cr,
+    )
+    return command, new_state, info
+
+
+# --- analysis helpers (tests, docs, logging; not needed per step) ---------------------------
+
+
+def fast_rate(
+    meas: Sequence[float],
+    ref: Reference,
+    tau_c: Vec2,
+    delta: Vec2,
+    params: CTParams,
+) -> Vec2:
+    """tau_c' = H(z, tau_c, Delta, e2) / mu of the fast subsystem eq. (21), given Delta (m/s^2)."""
+    rate = derivative(meas, ref, CTState(0.0, 0.0, tau_c[0], tau_c[1]), params, delta=delta)
+    return rate.tau_cu, rate.tau_cr
+
+
+def quasi_steady_input(
+    meas: Sequence[float],
+    ref: Reference,
+    delta: Vec2,
+    params: CTParams,
+) -> Vec2:
+    """sigma(tau_d) of eq. (23): g^-1(psi) (-K3 S - Phi - Delta + eta_d'' - K2 e2'), (N, N m).
+
+    The input the fast subsystem (21) settles to when the slow variables are frozen. If a
+    component is outside (-tau_max, tau_max) there is no quasi-steady state tau_d: tau_c then
+    winds up without bound (see ``docs/controllers.md``).
+    """
+    p = params.vehicle
+    ell, K2 = params.l, params.K2
+    tr_ = transform(meas, ell, p)
+    c, s = tr_.cos_psi, tr_.sin_psi
+    e2dx, e2dy = tr_.xr_dot - ref.x_dot, tr_.yr_dot - ref.y_dot
+    Sx = e2dx + K2 * (tr_.x_r - ref.x)
+    Sy = e2dy + K2 * (tr_.y_r - ref.y)
+    wx = -params.K3 * Sx - tr_.phi_x - delta[0] + ref.x_ddot - K2 * e2dx
+    wy = -params.K3 * Sy - tr_.phi_y - delta[1] + ref.y_ddot - K2 * e2dy
+    return p.m11 * (wx * c + wy * s), p.m33 * (-wx * s + wy * c) / ell  # g^-1 w
+
+
+def fast_jacobian(psi: float, tau_c: Vec2, params: CTParams) -> tuple[Vec2, Vec2]:
+    """J_b of eq. (22): -(1/mu) g^T(psi) g(psi) diag(sigma'(tau_cu), sigma'(tau_cr)).
+
+    Because g^T g = diag(1/m11^2, l^2/m33^2), J_b is diagonal and independent of psi; it is
+    negative definite for finite tau_c but not uniformly so (sigma' -> 0 as |tau_c| -> inf).
+    """
+    p = params.vehicle
+    tu = math.tanh(tau_c[0] / params.tau_u_max)
+    tr = math.tanh(tau_c[1] / params.tau_r_max)
+    c, s = math.cos(psi), math.sin(psi)
+    a, b = 1.0 / p.m11, params.l / p.m33
+    g11, g12, g21, g22 = a * c, -b * s, a * s, b * c  # eq. (14)
+    gtg11 = g11 * g11 + g21 * g21
+    gtg12 = g11 * g12 + g21 * g22
+    gtg22 = g12 * g12 + g22 * g22
+    d1, d2 = 1.0 - tu * tu, 1.0 - tr * tr
+    k = -1.0 / params.mu
+    return (k * gtg11 * d1, k * gtg12 * d2), (k * gtg12 * d1, k * gtg22 * d2)

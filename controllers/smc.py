@@ -1,0 +1,334 @@
+"""Sliding-mode baseline of Section 6, eqs. (36)-(39) (Elmokadem, Zribi, Youcef-Toumi 2016).
+
+Surfaces, with e_u = u - u_d and e_v = v - v_d (eq. (36), integral gain of S2 = lambda3):
+
+    S1 = e_u + lambda1 int e_u
+    S2 = e_v' + lambda2 e_v + lambda3 int e_v
+
+Desired body velocities, eq. (37): (u_d, v_d) = R(psi)^T alpha with
+alpha = (x_d' - lx tanh(kx x_e / lx), y_d' - ly tanh(ky y_e / ly)), x_e = x - x_d, y_e = y - y_d.
+The laws (eq. (38), re-derived; ``docs/controllers.md`` has every step) make the nominal model
+obey S1' = -k1 S1 - W1 sgn(S1) and S2' = -k2 S2 - W2 sgn(S2):
+
+    tau_u = m11 (-f_u + u_d' - lambda1 e_u - k1 S1 - W1 sgn S1)
+    tau_r = -m33 f_r + (-A + Gamma - lambda2 e_v' - lambda3 e_v - k2 S2 - W2 sgn S2) / b
+    b     = (u_d - (m11/m22) u) / m33
+    A     = -(m11/m22) u' r + (Y_v + 2 Y_|v|v |v|) v' / m22     (f_v' without its r' term)
+    Gamma = v_d'' + r' u_d                                     (v_d'' without its r' term)
+
+The law needs u', v' (through e_v', A and Gamma): it takes them from the nominal model of
+:mod:`auv_mj.dynamics` without disturbance, u' = f_u + tau_u/m11 with the tau_u just computed
+(after the optional clamp), v' = f_v. Gamma needs x_d''' and y_d''' (from the Reference).
+
+Own state: the integrals (int e_u m, int e_v m) of :class:`SMCState`. Unlike the CT controller
+the command depends on the measurement directly: ``output(meas, ref, state, params)``.
+Units: SI (m, s, rad, N, N m). ``meas = (x, y, psi, u, v, r)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from auv_mj.dynamics import f_uvr
+from auv_mj.params import REMUS100, VehicleParams
+from auv_mj.trajectories import Reference
+
+Vec2 = tuple[float, float]
+
+_POSITIVE = ("lx", "ly", "kx", "ky", "lambda1", "lambda2", "lambda3", "k1", "k2", "b_min")
+_NONNEGATIVE = ("W1", "W2", "boundary_layer")
+_OPTIONAL_POSITIVE = ("tau_u_max", "tau_r_max")
+
+
+@dataclass(frozen=True)
+class SMCParams:
+    """Gains of eqs. (36)-(38). Table 1 prints ``l1 = l2 = l3 = 1``: lambda1..3 = 1.
+
+    ``lx``, ``ly``: saturation constants of eq. (37), m/s. ``kx``, ``ky``: position gains, 1/s.
+    ``lambda1`` (1/s), ``lambda2`` (1/s), ``lambda3`` (1/s^2): surface gains of eq. (36).
+    ``k1``, ``k2``: reaching gains, 1/s. ``W1`` (m/s^2), ``W2`` (m/s^3): switching gains.
+    ``tau_u_max`` (N), ``tau_r_max`` (N m): optional symmetric clamp of the output; None (the
+    paper's Cases 2 and 4) leaves it unlimited. ``boundary_layer``: 0 uses sgn(S) as printed;
+    phi > 0 replaces sgn(S) by clip(S / phi, -1, 1) (a standard chattering fix, not the paper).
+    ``b_min``: the guard on the division by b (see :func:`output`), 1/(kg m s).
+    ``vehicle``: the nominal model the law cancels.
+    """
+
+    lx: float = 1.0
+    ly: float = 1.0
+    kx: float = 0.5
+    ky: float = 0.5
+    lambda1: float = 1.0
+    lambda2: float = 1.0
+    lambda3: float = 1.0
+    k1: float = 1.0
+    k2: float = 1.0
+    W1: float = 0.1
+    W2: float = 0.1
+    tau_u_max: float | None = None
+    tau_r_max: float | None = None
+    boundary_layer: float = 0.0
+    b_min: float = 1e-3
+    vehicle: VehicleParams = REMUS100
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.vehicle, VehicleParams):
+            raise ValueError(f"smc.vehicle must be a VehicleParams, got {self.vehicle!r}")
+        for name in _POSITIVE + _NONNEGATIVE + _OPTIONAL_POSITIVE:
+            value = getattr(self, name)
+            if value is None and name in _OPTIONAL_POSITIVE:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"smc.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"smc.{name} must be finite, got {value!r}")
+            if name in _NONNEGATIVE:
+                if value < 0.0:
+                    raise ValueError(f"smc.{name} must be >= 0, got {value!r}")
+            elif value <= 0.0:
+                raise ValueError(f"smc.{name} must be > 0, got {value!r}")
+
+    def replace(self, **changes: object) -> SMCParams:
+        return dataclasses.replace(self, **changes)
+
+
+CASE2 = SMCParams()
+"""Tables 1-2, Cases 2 and 4: lx = ly = 1, kx = ky = 0.5, lambda1..3 = 1, k1 = k2 = 1,
+W1 = W2 = 0.1, no actuator limit."""
+
+
+class SMCState(NamedTuple):
+    """Own state: int_0^t e_u (m) and int_0^t e_v (m). Also used for its derivative."""
+
+    int_eu: float = 0.0
+    int_ev: float = 0.0
+
+
+def initial_state(params: SMCParams | None = None) -> SMCState:
+    """Zero integrals at t = 0, as eq. (36) prescribes."""
+    del params
+    return SMCState()
+
+
+class SMCInfo(NamedTuple):
+    """Signals for logging, at the step's start time (SI units)."""
+
+    S1: float  # m/s
+    S2: float  # m/s^2
+    e_u: float  # m/s
+    e_v: float  # m/s
+    e_v_dot: float  # m/s^2
+    u_d: float  # m/s
+    v_d: float  # m/s
+    u_d_dot: float  # m/s^2
+    v_d_dot: float  # m/s^2
+    b: float  # as used (after the guard), 1/(kg m s)
+    b_guarded: bool  # True if |b| < b_min was replaced
+    tau_unclamped: Vec2  # (N, N m), before the optional clamp
+    tau: Vec2  # applied (N, N m)
+    # Parts of S2' = b tau_r + c2 on the nominal model (for tests and logging):
+    c2: float  # m/s^3; S2' = b_raw * tau_r + c2 with b_raw the unguarded b
+    b_raw: float
+
+
+def _sgn(s: float, phi: float) -> float:
+    if phi > 0.0:
+        return max(-1.0, min(1.0, s / phi))
+    return float((s > 0.0) - (s < 0.0))
+
+
+def _clamp(x: float, lim: float | None) -> float:
+    if lim is None:
+        return x
+    return max(-lim, min(lim, x))
+
+
+def _evaluate(
+    meas: Sequence[float],
+    ref: Reference,
+    state: SMCState,
+    params: SMCParams,
+    tau_u_override: float | None = None,
+) -> SMCInfo:
+    x, y, psi, u, v, r = meas
+    p = params.vehicle
+    m11, m22, m33 = p.m11, p.m22, p.m33
+    lx, ly, kx, ky = params.lx, params.ly, params.kx, params.ky
+    c, s = math.cos(psi), math.sin(psi)
+    fu, fv, fr = f_uvr(u, v, r, p)  # eq. (3), nominal
+
+    # eq. (37): alpha = eta_d' + l tanh(-k/l e); (u_d, v_d) = R^T alpha
+    xe, ye = x - ref.x, y - ref.y
+    tx, ty = math.tanh(kx * xe / lx), math.tanh(ky * ye / ly)
+    ax, ay = ref.x_dot - lx * tx, ref.y_dot - ly * ty
+    ud, vd = c * ax + s * ay, -s * ax + c * ay
+
+    # gamma1, gamma2 of eq. (38): d/dt of lx tanh(kx xe / lx) = kx xe' sech^2
+    xdot, ydot = u * c - v * s, u * s + v * c  # eq. (1)
+    xe_d, ye_d = xdot - ref.x_dot, ydot - ref.y_dot
+    sx, sy = 1.0 - tx * tx, 1.0 - ty * ty  # sech^2
+    g1, g2 = kx * xe_d * sx, ky * ye_d * sy
+    axd, ayd = ref.x_ddot - g1, ref.y_ddot - g2  # alpha'
+
+    # eq. (39)
+    ud_dot = r * vd + c * axd + s * ayd
+    vd_dot = -r * ud - s * axd + c * ayd
+
+    # surge surface and law, eqs. (36), (38)
+    eu = u - ud
+    S1 = eu + params.lambda1 * state.int_eu
+    tau_u_raw = m11 * (
+        -fu
+        + ud_dot
+        - params.lambda1 * eu
+        - params.k1 * S1
+        - params.W1 * _sgn(S1, params.boundary_layer)
+    )
+    if tau_u_override is None:
+        tau_u = _clamp(tau_u_raw, params.tau_u_max)
+    else:  # analysis only: the sway part sees this surge input instead
+        tau_u = tau_u_override
+
+    # nominal accelerations the sway law needs (no disturbance)
+    u_dot = fu + tau_u / m11
+    v_dot = fv
+
+    # sway surface, eq. (36)
+    ev = v - vd
+    ev_dot = v_dot - vd_dot
+    S2 = ev_dot + params.lambda2 * ev + params.lambda3 * state.int_ev
+
+    # Gamma = v_d'' + r' u_d: needs x_e'', y_e'' (hence u') and x_d''', y_d'''
+    xddot = u_dot * c - v_dot * s - r * ydot
+    yddot = u_dot * s + v_dot * c + r * xdot
+    xe_dd, ye_dd = xddot - ref.x_ddot, yddot - ref.y_ddot
+    g1_dot = kx * sx * (xe_dd - 2.0 * (kx / lx) * tx * xe_d * xe_d)
+    g2_dot = ky * sy * (ye_dd - 2.0 * (ky / ly) * ty * ye_d * ye_d)
+    gamma = (
+        -ref.x_dddot * s
+        + ref.y_dddot * c
+        - ref.x_ddot * r * c
+        - ref.y_ddot * r * s
+        - ud_dot * r
+        + g1 * r * c
+        + g2 * r * s
+        + g1_dot * s
+        - g2_dot * c
+    )
+
+    # f_v' = A - (m11/m22) u r'   (d/dt |v| v = 2 |v| v')
+    A = -(m11 / m22) * u_dot * r + (p.Y_v + 2.0 * p.Y_vv * abs(v)) * v_dot / m22
+    b_raw = (ud - (m11 / m22) * u) / m33
+    # S2' = e_v'' + lambda2 e_v' + lambda3 e_v = b tau_r + c2 on the nominal model
+    c2 = m33 * b_raw * fr + A - gamma + params.lambda2 * ev_dot + params.lambda3 * ev
+
+    b = b_raw
+    guarded = abs(b_raw) < params.b_min
+    if guarded:
+        b = params.b_min if b_raw >= 0.0 else -params.b_min
+    tau_r_raw = (
+        -m33 * fr
+        + (
+            -A
+            + gamma
+            - params.lambda2 * ev_dot
+            - params.lambda3 * ev
+            - params.k2 * S2
+            - params.W2 * _sgn(S2, params.boundary_layer)
+        )
+        / b
+    )
+    tau_r = _clamp(tau_r_raw, params.tau_r_max)
+    return SMCInfo(
+        S1,
+        S2,
+        eu,
+        ev,
+        ev_dot,
+        ud,
+        vd,
+        ud_dot,
+        vd_dot,
+        b,
+        guarded,
+        (tau_u_raw, tau_r_raw),
+        (tau_u, tau_r),
+        c2,
+        b_raw,
+    )
+
+
+def output(meas: Sequence[float], ref: Reference, state: SMCState, params: SMCParams) -> Vec2:
+    """Command (tau_u N, tau_r N m) of eq. (38), optionally clamped to +-tau_max.
+
+    Division by b: b = (u_d - (m11/m22) u)/m33 vanishes when the desired surge speed is about
+    0.48 u (REMUS 100), e.g. when the vehicle faces away from where it should go. If
+    |b| < ``b_min`` it is replaced by ``b_min`` with b's sign (+b_min for b = 0), so tau_r
+    stays finite (large: clamp it with ``tau_r_max``); ``info.b_guarded`` reports it. The
+    sliding condition on S2 then does not hold while the guard is active.
+    """
+    return _evaluate(meas, ref, state, params).tau
+
+
+def derivative(
+    meas: Sequence[float], ref: Reference, state: SMCState, params: SMCParams
+) -> SMCState:
+    """Own-state derivative: (e_u, e_v) in m/s, the integrands of eq. (36)."""
+    info = _evaluate(meas, ref, state, params)
+    return SMCState(info.e_u, info.e_v)
+
+
+def step(
+    meas: Sequence[float],
+    ref: Reference,
+    state: SMCState,
+    params: SMCParams,
+    dt: float,
+) -> tuple[Vec2, SMCState, SMCInfo]:
+    """One control period ``dt`` (s), measurement held: command from the state at t, then the
+    integrals advance by forward Euler. Returns ``(command, new_state, info)``."""
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0, got {dt!r}")
+    info = _evaluate(meas, ref, state, params)
+    new_state = SMCState(state.int_eu + dt * info.e_u, state.int_ev + dt * info.e_v)
+    return info.tau, new_state, info
+
+
+def evaluate(
+    meas: Sequence[float],
+    ref: Reference,
+    state: SMCState,
+    params: SMCParams,
+    *,
+    tau_u: float | None = None,
+) -> SMCInfo:
+    """All intermediate signals of the law (:class:`SMCInfo`).
+
+    ``tau_u`` (N), if given, replaces the surge law's output in the nominal u' the sway part
+    uses (for tests of S2' under arbitrary inputs: S2' = b_raw tau_r + c2 on the nominal model).
+    """
+    return _evaluate(meas, ref, state, params, tau_u)
+
+
+def surface_rates(
+    meas: Sequence[float],
+    ref: Reference,
+    state: SMCState,
+    params: SMCParams,
+    tau_u: float,
+    tau_r: float,
+) -> Vec2:
+    """(S1', S2') of eq. (36) on the nominal model (no disturbance) under inputs (tau_u, tau_r).
+
+    S1' = u' - u_d' + lambda1 e_u with u' = f_u + tau_u/m11; S2' = b tau_r + c2 (see the
+    module docstring). Analytic; the tests check it against finite differences.
+    """
+    info = _evaluate(meas, ref, state, params, tau_u)
+    fu, _, _ = f_uvr(meas[3], meas[4], meas[5], params.vehicle)
+    s1_dot = fu + tau_u / params.vehicle.m11 - info.u_d_dot + params.lambda1 * info.e_u
+    s2_dot = info.b_raw * tau_r + info.c2
+    return s1_dot, s2_dot
