@@ -1,0 +1,600 @@
+"""Static PNG figures of one run and of a comparison of runs, after the paper's Figures 3-10.
+
+The viz layer reads results only: no MuJoCo, no controller, no project import. Input is what the
+simulation runner records:
+
+``series`` : ``Mapping[str, np.ndarray]``
+    Equal-length 1-D float arrays in SI units and radians. Always ``t, x, y, psi, u, v, r,
+    x_d, y_d, psi_d, x_r, y_r, tau_u, tau_r, eta_e1, eta_e2, psi_e, tau_d1, tau_d2, tau_d3``;
+    CT runs also ``tau_cu, tau_cr`` (the unsaturated controller state tau_c of eq. (26)) and
+    ``dhat_x, dhat_y, delta_x, delta_y`` (the DO estimate of eq. (15) and the true combined
+    disturbance Delta of eqs. (11)-(13), m/s^2); SMC runs may have ``s1, s2`` (eq. (36)).
+    Only ``t`` is mandatory here: every other curve is drawn if its key is present, and a
+    figure with nothing to draw is skipped with a warning instead of failing.
+``info`` : ``Mapping[str, object]``
+    ``label`` (legend / title text, e.g. ``"Case 1 (CT)"``), ``controller`` (``"ct"`` or
+    ``"smc"``), ``tau_u_max`` [N] and ``tau_r_max`` [N m] (the actuator limitation, drawn dashed
+    on the input plots for every run, as in the paper's Figures 6 and 10, also for the
+    unsaturated SMC) and, for CT, ``l`` [m] (the offset of eq. (6); eta_e1 settles near l,
+    see Figure 4a, so it is drawn as a faint reference line).
+
+Figures
+-------
+:func:`run_figures` writes ``trajectory.png`` (Figures 3/7), ``errors.png`` (4/8),
+``inputs.png`` (6/10), ``disturbance.png`` (5/9, CT only) and ``velocities.png``.
+:func:`compare_figures` overlays runs, each in its own colour: ``compare_trajectory.png``,
+``compare_errors.png``, ``compare_inputs.png`` and, if any run is CT,
+``compare_disturbance.png``. Angles are plotted in rad; ``psi_e`` is wrapped to [-pi, pi).
+
+Decimation
+----------
+A run has ~60k samples (dt = 0.01 s over 200 pi s); drawing every one is slow and pointless at
+~900 px of plot width. Each curve is drawn through :func:`minmax_indices`: the series is cut
+into ``max_points // 2`` consecutive bins and, in every bin, the samples holding the bin's
+minimum and maximum are kept (in time order, plus the first and last sample). The envelope of
+the signal is therefore exact to the bin width (< 1 px): the sign() chattering of the SMC
+inputs stays a solid band of the right height, and a one-sample spike is never dropped, which
+plain striding (``y[::k]``) cannot promise. NaN samples are ignored when picking extremes.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")  # files only, never a display
+import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+__all__ = ["MAX_POINTS", "compare_figures", "minmax_indices", "run_figures"]
+
+DPI = 120
+FIGSIZE = (8.0, 5.0)  # in
+MAX_POINTS = 4000  # upper bound on drawn vertices per curve (2000 bins of min + max)
+
+DESIRED_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
+LIMIT_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.0, "alpha": 0.7, "zorder": 3}
+L_LINE_STYLE = {"linestyle": ":", "linewidth": 1.2, "alpha": 0.6}
+DO_KEYS = ("dhat_x", "dhat_y", "delta_x", "delta_y")  # disturbance observer, CT runs only
+
+# --------------------------------------------------------------------------------------------
+# decimation
+
+
+def minmax_indices(y: np.ndarray, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Sorted sample indices that keep the min and max of ``y`` in each of ``max_points // 2``
+    consecutive bins, plus the first and last sample; at most ``max_points + 2`` indices.
+
+    A series no longer than ``max_points`` is returned whole (``arange(len(y))``).
+    """
+    y = np.asarray(y, dtype=float).ravel()
+    n = y.size
+    if n <= max_points:
+        return np.arange(n)
+    n_bins = max(max_points // 2, 1)
+    chunk = -(-n // n_bins)  # ceil
+    n_bins = -(-n // chunk)
+    # pad with the last sample: it is already in the series, so no bin gains a new extreme
+    yp = np.pad(y, (0, n_bins * chunk - n), mode="edge").reshape(n_bins, chunk)
+    nan = np.isnan(yp)
+    lo = np.where(nan, np.inf, yp).argmin(axis=1)
+    hi = np.where(nan, -np.inf, yp).argmax(axis=1)
+    base = np.arange(n_bins) * chunk
+    idx = np.concatenate(([0, n - 1], base + lo, base + hi))
+    return np.unique(np.minimum(idx, n - 1))
+
+
+def _decimate(*arrays: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, ...]:
+    """``arrays`` sampled at the union of the min/max indices of every array but the first
+    (the abscissa, e.g. ``t``); with one array, of that array itself."""
+    keys = arrays[1:] or arrays
+    if arrays[0].size <= max_points:
+        return arrays
+    idx = np.unique(np.concatenate([minmax_indices(a, max_points) for a in keys]))
+    return tuple(a[idx] for a in arrays)
+
+
+# --------------------------------------------------------------------------------------------
+# input handling
+
+
+def _series(series: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The entries as 1-D float arrays (no copy if already float), checked against ``t``."""
+    if "t" not in series:
+        raise KeyError("series has no 't' (time, s)")
+    out: dict[str, np.ndarray] = {}
+    n = np.asarray(series["t"]).size
+    for key, value in series.items():
+        a = np.asarray(value, dtype=float)
+        if a.ndim != 1 or a.size != n:
+            raise ValueError(f"series[{key!r}] has shape {a.shape}, expected ({n},) like 't'")
+        out[key] = a
+    return out
+
+
+def _has(s: Mapping[str, np.ndarray], *keys: str) -> bool:
+    return all(k in s and np.isfinite(s[k]).any() for k in keys)
+
+
+def _label(info: Mapping[str, object]) -> str:
+    return str(info.get("label", "run"))
+
+
+def _is_ct(info: Mapping[str, object]) -> bool:
+    return str(info.get("controller", "")).lower() == "ct"
+
+
+def _float(info: Mapping[str, object], key: str) -> float | None:
+    value = info.get(key)
+    if value is None:
+        return None
+    try:
+        value = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angle wrapped to [-pi, pi) (rad)."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _skip(name: str, why: str) -> None:
+    warnings.warn(f"viz.figures: {name} not written: {why}", RuntimeWarning, stacklevel=3)
+
+
+# --------------------------------------------------------------------------------------------
+# drawing helpers
+
+
+@contextmanager
+def _figure(nrows: int = 1, height: float = FIGSIZE[1]) -> Iterator[tuple[Figure, list[Axes]]]:
+    """A figure with ``nrows`` stacked axes (shared t axis); always closed on exit."""
+    fig, axes = plt.subplots(
+        nrows, 1, sharex=True, squeeze=False, figsize=(FIGSIZE[0], height), layout="constrained"
+    )
+    try:
+        yield fig, list(axes[:, 0])
+    finally:
+        plt.close(fig)
+
+
+def _save(fig: Figure, path: Path, written: list[Path]) -> None:
+    fig.savefig(path, dpi=DPI)
+    written.append(path)
+
+
+def _plot_t(ax: Axes, t: np.ndarray, y: np.ndarray, **kw: object) -> None:
+    """``y(t)`` with min/max-preserving decimation."""
+    td, yd = _decimate(t, y)
+    ax.plot(td, yd, **kw)
+
+
+def _plot_xy(ax: Axes, x: np.ndarray, y: np.ndarray, **kw: object) -> None:
+    """A planar path, decimated at the union of x's and y's extrema."""
+    if x.size > MAX_POINTS:
+        idx = np.unique(np.concatenate([minmax_indices(x), minmax_indices(y)]))
+        x, y = x[idx], y[idx]
+    ax.plot(x, y, **kw)
+
+
+def _finish_time_axes(axes: list[Axes], t: np.ndarray) -> None:
+    for ax in axes:
+        ax.grid(True, alpha=0.35)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize="small", framealpha=0.85)
+    if t.size > 1 and t[-1] > t[0]:
+        axes[-1].set_xlim(t[0], t[-1])
+    axes[-1].set_xlabel("t [s]")
+
+
+def _limit_lines(
+    ax: Axes, limit: float | None, unit: str, label: str = "limit", **kw: object
+) -> None:
+    """Dashed lines at +-limit (the actuator limitation)."""
+    if limit is None:
+        return
+    style = {**LIMIT_STYLE, **kw}
+    ax.axhline(limit, label=f"{label} ±{limit:g} {unit}", **style)
+    ax.axhline(-limit, **style)
+
+
+def _ylim_around(
+    ax: Axes, primary: list[np.ndarray], limit: float | None, secondary: list[np.ndarray]
+) -> None:
+    """Y range set by the applied inputs and the limit; the faint unsaturated tau_c may widen it
+    by at most half the primary range each way, so a wound-up tau_c cannot flatten tau."""
+    finite = [a[np.isfinite(a)] for a in primary]  # a diverged run may end in inf / NaN
+    lo_hi = [(float(a.min()), float(a.max())) for a in finite if a.size]
+    if limit is not None:
+        lo_hi.append((-limit, limit))
+    if not lo_hi:
+        return
+    lo, hi = min(p[0] for p in lo_hi), max(p[1] for p in lo_hi)
+    span = max(hi - lo, 1e-9)
+    for a in (a[np.isfinite(a)] for a in secondary):
+        if a.size:
+            lo = min(lo, max(float(a.min()), lo - 0.5 * span))
+            hi = max(hi, min(float(a.max()), hi + 0.5 * span))
+    pad = 0.05 * max(hi - lo, 1e-9)
+    ax.set_ylim(lo - pad, hi + pad)
+
+
+def _equal_axes(ax: Axes) -> None:
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.35)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best", fontsize="small", framealpha=0.85)
+
+
+# --------------------------------------------------------------------------------------------
+# one run
+
+
+def run_figures(
+    series: Mapping[str, np.ndarray], info: Mapping[str, object], outdir: Path
+) -> list[Path]:
+    """Write the figures of one run into ``outdir`` (created) and return the paths written.
+
+    ``trajectory.png``: desired path, actual path, CT reference point (x_r, y_r) path, start
+    marked, equal axes. ``errors.png``: (a) eta_e1 and, for CT, eta_e2 [m] with the line
+    eta_e1 = l; (b) psi_e [rad]. ``inputs.png``: tau_u [N] and tau_r [N m] with the actuator
+    limits dashed and, for CT, the unsaturated tau_cu, tau_cr faint. ``disturbance.png`` (CT
+    only): DO estimate against the true Delta of eq. (13), x and y [m/s^2]. ``velocities.png``:
+    u, v [m/s] and r [rad/s]. See the module docstring for the input contract and decimation.
+    """
+    s = _series(series)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    label, ct = _label(info), _is_ct(info)
+    t = s["t"]
+    written: list[Path] = []
+
+    # trajectory (Figures 3 / 7)
+    if _has(s, "x", "y") or _has(s, "x_d", "y_d"):
+        with _figure() as (fig, (ax,)):
+            if _has(s, "x_d", "y_d"):
+                _plot_xy(ax, s["x_d"], s["y_d"], label="desired $(x_d, y_d)$", **DESIRED_STYLE)
+            if ct and _has(s, "x_r", "y_r"):
+                _plot_xy(
+                    ax,
+                    s["x_r"],
+                    s["y_r"],
+                    color="C2",
+                    linewidth=1.0,
+                    alpha=0.9,
+                    label="reference point $(x_r, y_r)$",
+                )
+            if _has(s, "x", "y"):
+                _plot_xy(ax, s["x"], s["y"], color="C0", linewidth=1.5, label="actual $(x, y)$")
+                ax.plot(
+                    s["x"][0],
+                    s["y"][0],
+                    "o",
+                    color="C0",
+                    markersize=7,
+                    markeredgecolor="k",
+                    label="start",
+                    zorder=4,
+                )
+            if _has(s, "x_d", "y_d"):
+                ax.plot(
+                    s["x_d"][0],
+                    s["y_d"][0],
+                    "x",
+                    color="k",
+                    markersize=7,
+                    label="desired start",
+                    zorder=4,
+                )
+            ax.set_title(f"{label}: trajectory")
+            _equal_axes(ax)
+            _save(fig, outdir / "trajectory.png", written)
+    else:
+        _skip("trajectory.png", "no x, y nor x_d, y_d")
+
+    # tracking errors (Figures 4 / 8)
+    if _has(s, "eta_e1") or _has(s, "eta_e2") or _has(s, "psi_e"):
+        with _figure(2) as (fig, (ax1, ax2)):
+            if _has(s, "eta_e1"):
+                _plot_t(ax1, t, s["eta_e1"], color="C0", label=r"$\eta_{e1} = |\eta - \eta_d|$")
+            if ct and _has(s, "eta_e2"):
+                _plot_t(ax1, t, s["eta_e2"], color="C1", label=r"$\eta_{e2} = |\eta_r - \eta_d|$")
+            l_off = _float(info, "l")
+            if ct and l_off is not None:
+                ax1.axhline(l_off, color="0.3", label=f"$l$ = {l_off:g} m", **L_LINE_STYLE)
+            ax1.set_ylabel("position error [m]")
+            ax1.set_title("(a) position error")
+            if _has(s, "psi_e"):
+                _plot_t(ax2, t, _wrap(s["psi_e"]), color="C0", label=r"$\psi_e = \psi - \psi_d$")
+            ax2.set_ylabel(r"$\psi_e$ [rad]")
+            ax2.set_title("(b) heading error")
+            fig.suptitle(f"{label}: tracking errors")
+            _finish_time_axes([ax1, ax2], t)
+            _save(fig, outdir / "errors.png", written)
+    else:
+        _skip("errors.png", "no eta_e1, eta_e2 nor psi_e")
+
+    # control inputs (Figures 6 / 10)
+    if _has(s, "tau_u") or _has(s, "tau_r"):
+        with _figure(2) as (fig, axes):
+            for ax, sym, unit, title in (
+                (axes[0], "u", "N", "(a) surge force"),
+                (axes[1], "r", "N m", "(b) yaw moment"),
+            ):
+                key, ckey, lkey = f"tau_{sym}", f"tau_c{sym}", f"tau_{sym}_max"
+                primary, secondary = [], []
+                if _has(s, key):
+                    _plot_t(
+                        ax, t, s[key], color="C0", linewidth=1.0, label=rf"$\tau_{sym}$ (applied)"
+                    )
+                    primary.append(s[key])
+                if ct and _has(s, ckey):
+                    _plot_t(
+                        ax,
+                        t,
+                        s[ckey],
+                        color="C1",
+                        linewidth=1.0,
+                        alpha=0.4,
+                        label=rf"$\tau_{{c{sym}}}$ (unsaturated, eq. (26))",
+                    )
+                    secondary.append(s[ckey])
+                limit = _float(info, lkey)
+                _limit_lines(ax, limit, unit)
+                _ylim_around(ax, primary, limit, secondary)
+                ax.set_ylabel(rf"$\tau_{sym}$ [{unit}]")
+                ax.set_title(title)
+            fig.suptitle(f"{label}: control inputs")
+            _finish_time_axes(axes, t)
+            _save(fig, outdir / "inputs.png", written)
+    else:
+        _skip("inputs.png", "no tau_u nor tau_r")
+
+    # disturbance observer (Figures 5 / 9), CT only
+    if ct:
+        if any(_has(s, k) for k in DO_KEYS):
+            with _figure(2) as (fig, axes):
+                for ax, axis, title in zip(axes, "xy", ("(a) x", "(b) y"), strict=True):
+                    if _has(s, f"delta_{axis}"):
+                        _plot_t(
+                            ax,
+                            t,
+                            s[f"delta_{axis}"],
+                            color="C0",
+                            linewidth=0.8,
+                            label=rf"$\Delta_{axis}$ (true)",
+                        )
+                    if _has(s, f"dhat_{axis}"):
+                        _plot_t(
+                            ax,
+                            t,
+                            s[f"dhat_{axis}"],
+                            color="C3",
+                            linewidth=1.4,
+                            label=rf"$\hat\Delta_{axis}$ (DO estimate)",
+                        )
+                    ax.set_ylabel(rf"$\Delta_{axis}$ [m/s$^2$]")
+                    ax.set_title(f"{title} component")
+                fig.suptitle(f"{label}: disturbance observer, eq. (15)")
+                _finish_time_axes(axes, t)
+                _save(fig, outdir / "disturbance.png", written)
+        else:
+            _skip("disturbance.png", "CT run without dhat_* / delta_*")
+
+    # body velocities
+    if _has(s, "u") or _has(s, "v") or _has(s, "r"):
+        with _figure(3, height=6.0) as (fig, axes):
+            for ax, key, name, unit in zip(
+                axes, "uvr", ("surge", "sway", "yaw rate"), ("m/s", "m/s", "rad/s"), strict=True
+            ):
+                if _has(s, key):
+                    _plot_t(ax, t, s[key], color="C0", linewidth=1.0)
+                ax.set_ylabel(f"{name} ${key}$ [{unit}]")
+            fig.suptitle(f"{label}: body velocities")
+            _finish_time_axes(axes, t)
+            _save(fig, outdir / "velocities.png", written)
+    else:
+        _skip("velocities.png", "no u, v nor r")
+
+    return written
+
+
+# --------------------------------------------------------------------------------------------
+# comparison
+
+
+def _same_path(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    if not (_has(a, "x_d", "y_d") and _has(b, "x_d", "y_d")):
+        return True  # nothing to draw for one of them anyway
+    if a["x_d"].shape != b["x_d"].shape:
+        return False
+    return bool(
+        np.allclose(a["x_d"], b["x_d"], atol=1e-6, equal_nan=True)
+        and np.allclose(a["y_d"], b["y_d"], atol=1e-6, equal_nan=True)
+    )
+
+
+def compare_figures(
+    runs: Sequence[tuple[Mapping[str, np.ndarray], Mapping[str, object]]], outdir: Path
+) -> list[Path]:
+    """Overlay ``runs`` (``(series, info)`` pairs) in ``outdir`` (created); return paths written.
+
+    Run ``i`` is drawn in colour ``C{i}`` with its ``label``; earlier runs are drawn on top so a
+    smooth CT input is not buried under an SMC chattering band listed after it.
+    ``compare_trajectory.png``: the desired path once (again, in the run's colour, for a run
+    whose desired path differs), each actual path and, dotted, each CT reference point path.
+    ``compare_errors.png``: (a) eta_e1 per run, eta_e2 dashed and the line l for CT runs;
+    (b) psi_e. ``compare_inputs.png``: tau_u, tau_r per run with the limit lines.
+    ``compare_disturbance.png`` if any CT run has DO signals: true Delta (thin) and DO estimate
+    per CT run.
+    """
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    data = [(_series(s), info, f"C{i % 10}") for i, (s, info) in enumerate(runs)]
+    written: list[Path] = []
+    if not data:
+        return written
+    n = len(data)
+
+    def z(i: int) -> float:  # earlier runs on top, all between default line (2) and limits (3)
+        return 2.0 + (n - i) / (n + 1)
+
+    t_span = np.array(
+        [
+            min((float(s["t"][0]) for s, _, _ in data if s["t"].size), default=0.0),
+            max((float(s["t"][-1]) for s, _, _ in data if s["t"].size), default=0.0),
+        ]
+    )
+
+    # trajectories (Figures 3 / 7)
+    with _figure() as (fig, (ax,)):
+        first = next((s for s, _, _ in data if _has(s, "x_d", "y_d")), None)
+        if first is not None:
+            _plot_xy(ax, first["x_d"], first["y_d"], label="desired $(x_d, y_d)$", **DESIRED_STYLE)
+        for i, (s, info, c) in enumerate(data):
+            label = _label(info)
+            if first is not None and s is not first and not _same_path(first, s):
+                _plot_xy(
+                    ax,
+                    s["x_d"],
+                    s["y_d"],
+                    color=c,
+                    linestyle="--",
+                    linewidth=1.0,
+                    label=f"{label} desired",
+                )
+            if _is_ct(info) and _has(s, "x_r", "y_r"):
+                _plot_xy(
+                    ax,
+                    s["x_r"],
+                    s["y_r"],
+                    color=c,
+                    linestyle=":",
+                    linewidth=1.2,
+                    zorder=z(i),
+                    label=f"{label} reference $(x_r, y_r)$",
+                )
+            if _has(s, "x", "y"):
+                _plot_xy(ax, s["x"], s["y"], color=c, linewidth=1.5, zorder=z(i), label=label)
+        starts = [(s, c) for s, _, c in data if _has(s, "x", "y")]
+        for k, (s, c) in enumerate(starts):  # after the paths, so "start" is last in the legend
+            ax.plot(
+                s["x"][0],
+                s["y"][0],
+                "o",
+                color=c,
+                markersize=7,
+                markeredgecolor="k",
+                zorder=4,
+                label="start" if k == 0 else None,
+            )
+        ax.set_title("Trajectories: " + " vs ".join(_label(info) for _, info, _ in data))
+        _equal_axes(ax)
+        _save(fig, outdir / "compare_trajectory.png", written)
+
+    # tracking errors (Figures 4 / 8)
+    with _figure(2) as (fig, (ax1, ax2)):
+        for i, (s, info, c) in enumerate(data):
+            label, ct = _label(info), _is_ct(info)
+            if _has(s, "eta_e1"):
+                _plot_t(
+                    ax1, s["t"], s["eta_e1"], color=c, zorder=z(i), label=rf"{label} $\eta_{{e1}}$"
+                )
+            if ct and _has(s, "eta_e2"):
+                _plot_t(
+                    ax1,
+                    s["t"],
+                    s["eta_e2"],
+                    color=c,
+                    linestyle="--",
+                    zorder=z(i),
+                    label=rf"{label} $\eta_{{e2}}$",
+                )
+            l_off = _float(info, "l")
+            if ct and l_off is not None:
+                ax1.axhline(l_off, color=c, label=f"{label} $l$ = {l_off:g} m", **L_LINE_STYLE)
+            if _has(s, "psi_e"):
+                _plot_t(ax2, s["t"], _wrap(s["psi_e"]), color=c, zorder=z(i), label=label)
+        ax1.set_ylabel("position error [m]")
+        ax1.set_title(r"(a) position error ($\eta_{e1}$ solid, $\eta_{e2}$ dashed)")
+        ax2.set_ylabel(r"$\psi_e$ [rad]")
+        ax2.set_title(r"(b) heading error $\psi_e = \psi - \psi_d$")
+        fig.suptitle("Tracking errors")
+        _finish_time_axes([ax1, ax2], t_span)
+        _save(fig, outdir / "compare_errors.png", written)
+
+    # control inputs (Figures 6 / 10)
+    with _figure(2) as (fig, axes):
+        for ax, sym, unit, title in (
+            (axes[0], "u", "N", "(a) surge force"),
+            (axes[1], "r", "N m", "(b) yaw moment"),
+        ):
+            key, lkey = f"tau_{sym}", f"tau_{sym}_max"
+            for i, (s, info, c) in enumerate(data):
+                if _has(s, key):
+                    _plot_t(
+                        ax, s["t"], s[key], color=c, linewidth=1.0, zorder=z(i), label=_label(info)
+                    )
+            limits = [_float(info, lkey) for _, info, _ in data]
+            distinct = sorted({lim for lim in limits if lim is not None})
+            if len(distinct) == 1:
+                _limit_lines(ax, distinct[0], unit)
+            else:  # different limits: one pair per run, in its colour
+                for (_, info, c), lim in zip(data, limits, strict=True):
+                    _limit_lines(ax, lim, unit, label=f"{_label(info)} limit", color=c)
+            primary = [s[key] for s, _, _ in data if _has(s, key)]
+            _ylim_around(ax, primary, max(distinct, default=None), [])
+            ax.set_ylabel(rf"$\tau_{sym}$ [{unit}]")
+            ax.set_title(title)
+        fig.suptitle("Control inputs")
+        _finish_time_axes(axes, t_span)
+        _save(fig, outdir / "compare_inputs.png", written)
+
+    # disturbance observer (Figures 5 / 9)
+    ct_runs = [
+        (i, d) for i, d in enumerate(data) if _is_ct(d[1]) and any(_has(d[0], k) for k in DO_KEYS)
+    ]
+    if ct_runs:
+        with _figure(2) as (fig, axes):
+            for ax, axis, title in zip(axes, "xy", ("(a) x", "(b) y"), strict=True):
+                for i, (s, info, c) in ct_runs:
+                    label = _label(info)
+                    if _has(s, f"delta_{axis}"):
+                        _plot_t(
+                            ax,
+                            s["t"],
+                            s[f"delta_{axis}"],
+                            color=c,
+                            linewidth=0.8,
+                            alpha=0.45,
+                            zorder=z(i),
+                            label=rf"{label} $\Delta_{axis}$ (true)",
+                        )
+                    if _has(s, f"dhat_{axis}"):
+                        _plot_t(
+                            ax,
+                            s["t"],
+                            s[f"dhat_{axis}"],
+                            color=c,
+                            linewidth=1.4,
+                            zorder=z(i) + 0.5 / (n + 1),
+                            label=rf"{label} $\hat\Delta_{axis}$ (DO)",
+                        )
+                ax.set_ylabel(rf"$\Delta_{axis}$ [m/s$^2$]")
+                ax.set_title(f"{title} component")
+            fig.suptitle("Disturbance observer: estimate vs true combined disturbance")
+            _finish_time_axes(axes, t_span)
+            _save(fig, outdir / "compare_disturbance.png", written)
+
+    return written
