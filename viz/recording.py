@@ -1,0 +1,799 @@
+"""Headless Rerun recordings (``.rrd``) of simulation runs, and their read-back summary.
+
+A run streams blocks of samples (``Mapping[str, np.ndarray]`` of equal-length 1-D float
+arrays, SI units and radians) to a :class:`RunRecorder`, which appends them to a Rerun
+recording file with ``send_columns`` (one call per signal per block, never one per sample)
+and flushes after every block, so a run that dies midway leaves a readable file holding every
+block logged so far. :func:`write_comparison` puts several finished runs in one recording,
+one vehicle each in its own colour, sharing the plots. :func:`summarize` reads a file back
+(``rerun.chunk.RrdReader``) for ``auv-mj replay`` when there is no display.
+
+Nothing here spawns a viewer or opens a socket: the stream's only sink is the file
+(``RecordingStream.save``). Open a recording with ``rerun FILE.rrd``.
+
+Entity layout (single run; a comparison puts each run under ``/<vehicle>/``), all temporal
+data on the ``sim_time`` timeline (a duration, s):
+
+- ``world``: view coordinates (right-handed, z up; the paper's x, y plane, psi about z).
+- ``world/auv``: the body pose at every sample, ``Transform3D`` (translation (x, y, 0),
+  rotation psi about z); ``world/auv/hull``: the hull mesh (static, logged once).
+- ``world/desired``, ``world/actual``, ``world/reference``: the paths of (x_d, y_d), (x, y)
+  and the reference point (x_r, y_r) of eq. (6). Every ``PATH_SAMPLES_PER_ROW`` samples add
+  one row: the strip from the previous row's last point through those samples, at the time
+  of its last sample. A path thus grows at (almost) sample resolution, each block costs
+  O(its samples), and nothing is ever re-logged. The 3D view's visible time range
+  (-inf, cursor] shows every strip up to the time cursor, while transforms stay latest-at
+  (rerun-io/rerun#723), so the hull sits at the cursor's pose.
+- ``world/desired_path``: the whole desired path as one static strip, logged by ``finish``.
+- ``plots/...``: one ``Scalars`` entity per sample key (styled by a static ``SeriesLines``):
+  ``errors/position`` (eta_e1, eta_e2, and l for CT), ``errors/heading`` (psi_e),
+  ``inputs/surge`` and ``inputs/yaw`` (tau_u, tau_r with the constant series +-tau_max),
+  ``observer/x`` and ``observer/y`` (the true Delta of eq. (13) beside the DO estimate),
+  ``velocities`` (u, v, r), ``disturbances`` (tau_d1..3 of eq. (40)), ``controller``
+  (tau_cu, tau_cr or s1, s2), ``pose/x``, ``pose/y``, ``pose/heading``, ``other/<key>``.
+- ``text/info``, ``text/scenario``, ``text/metrics``, ``text/status`` (``TextDocument``,
+  markdown); the status reads "running" until ``finish`` replaces it.
+
+The blueprint (sent only by the owner of the stream) lays the views out like the paper's
+Figures 3-6: the 3D view large on the left; position and heading error, surge force and yaw
+moment, the DO estimate (CT), and the body velocities stacked on the right; a "Details" tab
+with the disturbances, controller internals and pose; a "Text" tab with the documents.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import rerun as rr
+import rerun.blueprint as rrb
+import trimesh
+from rerun.chunk import RrdReader
+
+from auv_mj.hull import ASSET_PATH
+
+APPLICATION_ID = "auv_mj"
+TIMELINE = "sim_time"
+COMPARISON_BLOCK = 10_000  # samples per send_columns call when writing a comparison
+PATH_SAMPLES_PER_ROW = 4  # samples per strip row of a growing path
+# Rows per LineStrips3D send. `rerun rrd verify` (0.41) spends time proportional to
+# rows x points of a LineStrips3D chunk on each chunk (10k two-point rows: 3.5 s; the same
+# as 40 chunks of 250 rows: 0.1 s), so path chunks are kept small.
+PATH_ROWS_PER_CHUNK = 128
+
+Rgb = tuple[int, int, int]
+
+# Matplotlib's tab10, so the recordings match the project's matplotlib figures.
+PALETTE: tuple[Rgb, ...] = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+)
+_BLUE, _ORANGE, _GREEN, _RED, _PURPLE, _BROWN, _PINK, _GREY, _OLIVE, _CYAN = PALETTE
+_DARK = (60, 60, 60)
+_HULL_YELLOW = (240, 200, 40)  # the REMUS 100's hull colour, for a single run
+
+_PATH_RADIUS = 0.06  # m, line radius of the growing paths
+_DESIRED_PATH_RADIUS = 0.03  # m, the static whole desired path
+
+
+@dataclass(frozen=True)
+class _Signal:
+    """Where and how one sample key is plotted."""
+
+    group: str  # entity path under plots/, also the view it belongs to
+    name: str  # legend name
+    unit: str
+    color: Rgb  # colour in a single run
+    shade: int = 0  # tint in a comparison: 0 vehicle colour, 1 lighter, 2 darker
+
+
+_SIGNALS: dict[str, _Signal] = {
+    "eta_e1": _Signal("errors/position", "eta_e1 = |(x, y) - (x_d, y_d)|", "m", _BLUE),
+    "eta_e2": _Signal("errors/position", "eta_e2 = |(x_r, y_r) - (x_d, y_d)|", "m", _ORANGE, 1),
+    "psi_e": _Signal("errors/heading", "psi_e = psi - psi_d", "rad", _GREEN),
+    "tau_u": _Signal("inputs/surge", "tau_u", "N", _BLUE),
+    "tau_r": _Signal("inputs/yaw", "tau_r", "N m", _BLUE),
+    "delta_x": _Signal("observer/x", "Delta_x (true, eq. 11)", "m/s^2", _DARK, 2),
+    "dhat_x": _Signal("observer/x", "Delta_x estimate (DO)", "m/s^2", _ORANGE),
+    "delta_y": _Signal("observer/y", "Delta_y (true, eq. 12)", "m/s^2", _DARK, 2),
+    "dhat_y": _Signal("observer/y", "Delta_y estimate (DO)", "m/s^2", _ORANGE),
+    "u": _Signal("velocities", "u (surge)", "m/s", _BLUE),
+    "v": _Signal("velocities", "v (sway)", "m/s", _ORANGE, 1),
+    "r": _Signal("velocities", "r (yaw rate)", "rad/s", _GREEN, 2),
+    "tau_d1": _Signal("disturbances", "tau_d1", "N", _BLUE),
+    "tau_d2": _Signal("disturbances", "tau_d2", "N", _ORANGE, 1),
+    "tau_d3": _Signal("disturbances", "tau_d3", "N m", _GREEN, 2),
+    "tau_cu": _Signal("controller", "tau_cu (before saturation)", "N", _PURPLE),
+    "tau_cr": _Signal("controller", "tau_cr (before saturation)", "N m", _BROWN, 1),
+    "s1": _Signal("controller", "S1 (eq. 36)", "m/s", _PINK),
+    "s2": _Signal("controller", "S2 (eq. 36)", "m/s", _OLIVE, 1),
+    "x": _Signal("pose/x", "x", "m", _BLUE),
+    "x_d": _Signal("pose/x", "x_d", "m", _DARK, 2),
+    "x_r": _Signal("pose/x", "x_r", "m", _ORANGE, 1),
+    "y": _Signal("pose/y", "y", "m", _BLUE),
+    "y_d": _Signal("pose/y", "y_d", "m", _DARK, 2),
+    "y_r": _Signal("pose/y", "y_r", "m", _ORANGE, 1),
+    "psi": _Signal("pose/heading", "psi", "rad", _BLUE),
+    "psi_d": _Signal("pose/heading", "psi_d", "rad", _DARK, 2),
+}
+
+# (entity under world/, x key, y key, colour in a single run, comparison shade)
+_PATHS: tuple[tuple[str, str, str, Rgb, int], ...] = (
+    ("desired", "x_d", "y_d", _DARK, 2),
+    ("actual", "x", "y", _BLUE, 0),
+    ("reference", "x_r", "y_r", _ORANGE, 1),
+)
+
+# Time-series views: (name, groups under plots/); the main tab then the details tab.
+_ERROR_VIEWS = (
+    ("Position error eta_e1, eta_e2 [m] (Fig. 4a)", "errors/position"),
+    ("Heading error psi_e [rad] (Fig. 4b)", "errors/heading"),
+)
+_INPUT_VIEWS = (
+    ("Surge force tau_u [N] (Fig. 6a)", "inputs/surge"),
+    ("Yaw moment tau_r [N m] (Fig. 6b)", "inputs/yaw"),
+)
+_OBSERVER_VIEWS = (
+    ("DO: Delta_x and estimate [m/s^2] (Fig. 5)", "observer/x"),
+    ("DO: Delta_y and estimate [m/s^2] (Fig. 5)", "observer/y"),
+)
+_VELOCITY_VIEW = ("Body velocities u, v [m/s], r [rad/s]", "velocities")
+_DETAIL_VIEWS = (
+    ("Disturbances tau_d (eq. 40)", "disturbances"),
+    ("Controller internals", "controller"),
+    ("x [m]", "pose/x"),
+    ("y [m]", "pose/y"),
+    ("Heading psi, psi_d [rad]", "pose/heading"),
+    ("Other signals", "other"),
+)
+_TEXTS = ("info", "status", "scenario", "metrics")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _rgb(color: object) -> Rgb:
+    """An (r, g, b) tuple of ints 0-255 from a sequence of 3 or 4 numbers or '#rrggbb'."""
+    if isinstance(color, str):
+        text = color.lstrip("#")
+        if len(text) != 6:
+            raise ValueError(f"colour {color!r} is not #rrggbb")
+        return (int(text[0:2], 16), int(text[2:4], 16), int(text[4:6], 16))
+    values = [round(float(c)) for c in color]  # type: ignore[attr-defined]
+    if len(values) not in (3, 4) or not all(0 <= c <= 255 for c in values):
+        raise ValueError(f"colour {color!r} is not 3 or 4 numbers in 0..255")
+    return (values[0], values[1], values[2])
+
+
+def _shade(color: Rgb, shade: int) -> Rgb:
+    """The vehicle colour (0), lighter (1) or darker (2), for several series of one vehicle."""
+    if shade == 1:
+        return tuple(round(c + 0.45 * (255 - c)) for c in color)  # type: ignore[return-value]
+    if shade == 2:
+        return tuple(round(0.6 * c) for c in color)  # type: ignore[return-value]
+    return color
+
+
+def _entity_name(text: str) -> str:
+    """A lower-case entity path part of [a-z0-9_] made from a label ("Case 1 (CT)" -> case_1_ct)."""
+    name = re.sub(r"[^a-z0-9_]+", "_", text.lower()).strip("_")
+    return name or "vehicle"
+
+
+def _sim_time(t: np.ndarray) -> rr.TimeColumn:
+    """The ``sim_time`` column for times ``t`` in s, rounded to the nearest ns.
+
+    Rerun itself converts float seconds with ``(t * 1e9).astype(timedelta64[ns])``, which
+    truncates (0.07 s can become 69 999 999 ns); rounding here makes read-back exact.
+    """
+    ns = np.rint(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
+    return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
+
+
+def _format_value(value: object) -> str:
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return f"{float(value):.6g}"
+    if isinstance(value, np.ndarray):
+        return np.array2string(value, precision=6)
+    return str(value)
+
+
+def _flatten(mapping: Mapping[str, object], prefix: str = "") -> dict[str, object]:
+    """Nested mappings to one level with dotted keys."""
+    flat: dict[str, object] = {}
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, prefix=f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _markdown_table(title: str, rows: Mapping[str, object]) -> str:
+    flat = _flatten(rows)
+    if not flat:
+        return f"# {title}\n\n(none)\n"
+    lines = [f"# {title}", "", "| key | value |", "|---|---|"]
+    lines += [f"| {k} | {_format_value(v).replace('|', '/')} |" for k, v in flat.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _property_values(rows: Mapping[str, object]) -> rr.AnyValues:
+    """Scalars and strings of ``rows`` (flattened) as recording-property values."""
+    values: dict[str, object] = {}
+    for key, value in _flatten(rows).items():
+        name = re.sub(r"[^A-Za-z0-9_]+", "_", key)
+        if isinstance(value, bool | np.bool_):
+            values[name] = bool(value)
+        elif isinstance(value, int | float | np.integer | np.floating):
+            values[name] = float(value)
+        else:
+            values[name] = _format_value(value)
+    return rr.AnyValues(**values)
+
+
+def _hull_mesh(color: Rgb) -> rr.Mesh3D:
+    """The hull OBJ of the MJCF (m, body frame, x forward) as a Mesh3D."""
+    mesh = trimesh.load(ASSET_PATH, force="mesh")
+    return rr.Mesh3D(
+        vertex_positions=np.asarray(mesh.vertices, dtype=np.float32),
+        triangle_indices=np.asarray(mesh.faces, dtype=np.uint32),
+        vertex_normals=np.asarray(mesh.vertex_normals, dtype=np.float32),
+        albedo_factor=color,
+    )
+
+
+def _validate(block: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The block as float64 1-D arrays of one length; raises ValueError otherwise."""
+    if "t" not in block:
+        raise ValueError("a block needs the key 't' (simulation time, s)")
+    arrays = {str(k): np.asarray(v, dtype=np.float64) for k, v in block.items()}
+    n = arrays["t"].shape
+    for key, arr in arrays.items():
+        if arr.ndim != 1:
+            raise ValueError(f"block[{key!r}] has shape {arr.shape}; expected 1-D")
+        if arr.shape != n:
+            raise ValueError(f"block[{key!r}] has {arr.shape[0]} samples, 't' has {n[0]}")
+    return arrays
+
+
+def _top_view(bounds: np.ndarray | None) -> rrb.EyeControls3D | None:
+    """An orbit eye looking (almost) straight down on the xy box ``bounds`` = [[x0, y0], [x1, y1]].
+
+    The eye is offset a little toward -y so that "up" (+z) is well defined and +y points up
+    the screen, like the paper's Figure 3.
+    """
+    if bounds is None or not np.all(np.isfinite(bounds)):
+        return None
+    centre = bounds.mean(axis=0)
+    extent = float(np.max(bounds[1] - bounds[0]))
+    height = 0.9 * extent + 5.0  # m; fits the box in a ~60 degree field of view
+    return rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=[float(centre[0]), float(centre[1]) - 0.02 * height, height],
+        look_target=[float(centre[0]), float(centre[1]), 0.0],
+        eye_up=[0.0, 0.0, 1.0],
+    )
+
+
+def _blueprint(
+    prefixes: Sequence[str],
+    *,
+    observer: bool,
+    eye: rrb.EyeControls3D | None = None,
+    comparison: bool = False,
+) -> rrb.Blueprint:
+    """The layout of Figures 3-6 for the runs under ``prefixes`` ("" for a single run)."""
+
+    def series(name: str, group: str) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(
+            name=name, origin="/", contents=[f"{p}/plots/{group}/**" for p in prefixes]
+        )
+
+    scene = rrb.Spatial3DView(
+        name="Trajectory, top view (Fig. 3)",
+        origin="/",
+        contents=[f"{p}/world/**" for p in prefixes],
+        line_grid=True,
+        eye_controls=eye,
+        # segments of the paths up to the cursor; transforms are always latest-at (#723)
+        time_ranges=rrb.VisibleTimeRange(
+            TIMELINE,
+            start=rrb.TimeRangeBoundary.infinite(),
+            end=rrb.TimeRangeBoundary.cursor_relative(),
+        ),
+    )
+    rows: list[rrb.Container | rrb.View] = [
+        rrb.Horizontal(*(series(n, g) for n, g in _ERROR_VIEWS)),
+        rrb.Horizontal(*(series(n, g) for n, g in _INPUT_VIEWS)),
+    ]
+    if observer:
+        rows.append(rrb.Horizontal(*(series(n, g) for n, g in _OBSERVER_VIEWS)))
+    rows.append(series(*_VELOCITY_VIEW))
+    run_tab = rrb.Horizontal(scene, rrb.Vertical(*rows), column_shares=[3, 2], name="Run")
+    details_tab = rrb.Grid(*(series(n, g) for n, g in _DETAIL_VIEWS), name="Details")
+    docs: list[rrb.View] = []
+    if comparison:
+        docs.append(rrb.TextDocumentView(name="Comparison", origin="/comparison/metrics"))
+    for p in prefixes:
+        for doc in _TEXTS:
+            title = f"{p.strip('/')} {doc}".strip()
+            docs.append(rrb.TextDocumentView(name=title, origin=f"{p}/text/{doc}"))
+    text_tab = rrb.Grid(*docs, grid_columns=4 if not comparison else len(_TEXTS), name="Text")
+    return rrb.Blueprint(
+        rrb.Tabs(run_tab, details_tab, text_tab, active_tab=0),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="expanded", timeline=TIMELINE),
+    )
+
+
+class _Bounds:
+    """Running xy bounding box of the logged paths, m."""
+
+    def __init__(self) -> None:
+        self.lo = np.full(2, np.inf)
+        self.hi = np.full(2, -np.inf)
+
+    def add(self, x: np.ndarray, y: np.ndarray) -> None:
+        ok = np.isfinite(x) & np.isfinite(y)
+        if np.any(ok):
+            self.lo = np.minimum(self.lo, [x[ok].min(), y[ok].min()])
+            self.hi = np.maximum(self.hi, [x[ok].max(), y[ok].max()])
+
+    def box(self) -> np.ndarray | None:
+        return np.vstack([self.lo, self.hi]) if np.all(np.isfinite(self.lo)) else None
+
+
+# ----------------------------------------------------------------------------- recorder
+
+
+class RunRecorder:
+    """Records one run to a Rerun ``.rrd`` file, block by block, without any viewer.
+
+    Args:
+        path: the ``.rrd`` file to write (parents are created). Ignored with ``recording``.
+        info: run description: ``label`` (str), ``controller`` ("ct"/"smc"), ``tau_u_max``
+            (N) and ``tau_r_max`` (N m) drawn as +-limits, ``l`` (m, CT: drawn on the
+            position-error plot, the offset eta_e1 settles at); optionally ``scenario``
+            (TOML text, as for ``set_scenario``); other entries are shown in the info text.
+        vehicle: entity path prefix (``/<vehicle>``, sanitised to [a-z0-9_]) used when the
+            stream is shared; ignored otherwise.
+        color: the vehicle's colour (hull, actual path, and every plotted series as shades
+            of it), (r, g, b) 0-255 or "#rrggbb"; default: yellow hull, per-signal colours.
+        recording: a ``rr.RecordingStream`` owned by the caller (comparisons): nothing is
+            opened, no blueprint sent, and ``finish`` does not close it.
+
+    Use as a context manager to have ``finish`` called on exit (status "error: ..." when
+    the body raised). A recorder never finished leaves status "running" in the file.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        info: Mapping[str, object],
+        *,
+        vehicle: str = "vehicle",
+        color: object = None,
+        recording: rr.RecordingStream | None = None,
+    ) -> None:
+        self._info = dict(info)
+        scenario = self._info.pop("scenario", None)
+        self._label = str(self._info.get("label", vehicle))
+        self._controller = str(self._info.get("controller", "")).lower()
+        self._color: Rgb | None = None if color is None else _rgb(color)
+        self._owner = recording is None
+        self._finished = False
+        self._styled: set[str] = set()
+        self._last_point: dict[str, np.ndarray] = {}
+        self._desired: list[np.ndarray] = []
+        self._bounds = _Bounds()
+        self.samples = 0
+        """Number of samples logged so far."""
+
+        if recording is None:
+            self.path: Path | None = Path(path)
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._rec = rr.RecordingStream(APPLICATION_ID)
+            self._rec.save(self.path)  # the only sink: no viewer, no network
+            self._rec.send_recording_name(self._label)
+            self._prefix = ""
+            self._rec.send_blueprint(
+                _blueprint([""], observer=self._controller == "ct"),
+                make_active=True,
+                make_default=True,
+            )
+            self._rec.send_property("info", _property_values(self._info))
+        else:
+            self.path = None
+            self._rec = recording
+            self._prefix = f"/{_entity_name(vehicle)}"
+            self._rec.send_property(f"{self._prefix[1:]}_info", _property_values(self._info))
+        self._log_static()
+        if isinstance(scenario, str):
+            self.set_scenario(scenario)
+        self._rec.flush()
+
+    # -- entity paths and styles
+
+    def _path(self, relative: str) -> str:
+        return f"{self._prefix}/{relative}"
+
+    def _series_name(self, name: str) -> str:
+        return name if self._owner else f"{self._label}: {name}"
+
+    def _series_color(self, default: Rgb, shade: int) -> Rgb:
+        return default if self._color is None else _shade(self._color, shade)
+
+    def _style_series(self, entity: str, name: str, color: Rgb, width: float = 1.5) -> None:
+        if entity not in self._styled:
+            self._rec.log(
+                entity,
+                rr.SeriesLines(colors=[color], names=[self._series_name(name)], widths=[width]),
+                static=True,
+            )
+            self._styled.add(entity)
+
+    def _signal_entity(self, key: str) -> str:
+        """The plots/ entity of sample key ``key``, styled (static SeriesLines) on first use."""
+        signal = _SIGNALS.get(key)
+        if signal is None:
+            signal = _Signal("other", key, "", PALETTE[len(self._styled) % len(PALETTE)])
+            entity = self._path(f"plots/other/{_entity_name(key)}")
+        else:
+            entity = self._path(f"plots/{signal.group}/{key}")
+        label = f"{signal.name} [{signal.unit}]" if signal.unit else signal.name
+        self._style_series(entity, label, self._series_color(signal.color, signal.shade))
+        return entity
+
+    def _constant_lines(self) -> list[tuple[str, float]]:
+        """(entity, value) of the constant series: +-tau_max, and l for CT."""
+        lines: list[tuple[str, float]] = []
+        for key, group in (("tau_u", "inputs/surge"), ("tau_r", "inputs/yaw")):
+            limit = self._info.get(f"{key}_max")
+            if limit is not None:
+                lines.append((self._path(f"plots/{group}/{key}_max"), float(limit)))
+                lines.append((self._path(f"plots/{group}/{key}_min"), -float(limit)))
+        if self._controller == "ct" and self._info.get("l") is not None:
+            lines.append((self._path("plots/errors/position/l"), float(self._info["l"])))
+        return lines
+
+    def _log_static(self) -> None:
+        rec = self._rec
+        rec.log(self._path("world"), rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        hull_color = _HULL_YELLOW if self._color is None else self._color
+        rec.log(self._path("world/auv/hull"), _hull_mesh(hull_color), static=True)
+        for name, _, _, default, shade in _PATHS:
+            color = _DARK if name == "desired" else self._series_color(default, shade)
+            rec.log(
+                self._path(f"world/{name}"),
+                rr.LineStrips3D.from_fields(colors=[color], radii=[_PATH_RADIUS]),
+                static=True,
+            )
+        for entity, value in self._constant_lines():
+            if entity.endswith("/l"):
+                name, color = f"l = {value:g} m (eq. 6)", _GREY
+            else:
+                sign = "+" if value >= 0 else "-"
+                name, color = f"{sign}{entity.rsplit('/', 1)[-1][:-4]},max", _RED
+            self._style_series(entity, name, color, width=1.0)
+        info_text = _markdown_table(f"Run: {self._label}", self._info)
+        rec.log(
+            self._path("text/info"),
+            rr.TextDocument(info_text, media_type="text/markdown"),
+            static=True,
+        )
+        self._log_status("running")
+
+    def _log_status(self, status: str) -> None:
+        text = f"# Status\n\n**{status}**\n\n{self.samples} samples logged.\n"
+        self._rec.log(
+            self._path("text/status"),
+            rr.TextDocument(text, media_type="text/markdown"),
+            static=True,
+        )
+
+    # -- public API
+
+    def set_scenario(self, toml_text: str) -> None:
+        """Log the resolved scenario (TOML text) as a markdown TextDocument, static."""
+        text = f"# Scenario: {self._label}\n\n```toml\n{toml_text.rstrip()}\n```\n"
+        self._rec.log(
+            self._path("text/scenario"),
+            rr.TextDocument(text, media_type="text/markdown"),
+            static=True,
+        )
+        self._rec.flush()
+
+    def log_block(self, block: Mapping[str, np.ndarray]) -> None:
+        """Append a block of samples (``t`` in s, SI units, rad) and flush it to the file.
+
+        Every key becomes one ``Scalars`` column (keys absent from the block are not logged);
+        (x, y, psi) the hull pose; (x_d, y_d), (x, y), (x_r, y_r) the growing paths.
+        Raises ValueError for ragged or non-1-D arrays, RuntimeError after ``finish``.
+        """
+        if self._finished:
+            raise RuntimeError("log_block after finish")
+        cols = _validate(block)
+        t = cols["t"]
+        n = t.shape[0]
+        if n == 0:
+            return
+        rec = self._rec
+        times = [_sim_time(t)]
+        for key, values in cols.items():
+            if key != "t":
+                rec.send_columns(
+                    self._signal_entity(key),
+                    indexes=times,
+                    columns=rr.Scalars.columns(scalars=values),
+                )
+        ends = [_sim_time(t[[0, -1]])]
+        for entity, value in self._constant_lines():
+            rec.send_columns(entity, indexes=ends, columns=rr.Scalars.columns(scalars=[value] * 2))
+        if "x" in cols and "y" in cols:
+            self._log_pose(times, cols)
+        for name, kx, ky, _, _ in _PATHS:
+            if kx in cols and ky in cols:
+                self._log_path(name, t, cols[kx], cols[ky])
+        if "x_d" in cols and "y_d" in cols:
+            self._desired.append(np.column_stack([cols["x_d"], cols["y_d"]]))
+        self.samples += n
+        rec.flush()  # a run killed after this call leaves these samples in the file
+
+    def _log_pose(self, times: list[rr.TimeColumn], cols: Mapping[str, np.ndarray]) -> None:
+        x, y = cols["x"], cols["y"]
+        translation = np.column_stack([x, y, np.zeros_like(x)])
+        half = 0.5 * cols["psi"] if "psi" in cols else np.zeros_like(x)
+        # rotation psi about +z as a quaternion (x, y, z, w)
+        zero = np.zeros_like(x)
+        quaternion = np.column_stack([zero, zero, np.sin(half), np.cos(half)])
+        self._rec.send_columns(
+            self._path("world/auv"),
+            indexes=times,
+            columns=rr.Transform3D.columns(translation=translation, quaternion=quaternion),
+        )
+
+    def _log_path(self, name: str, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+        """Grow path ``name``: one row per ``PATH_SAMPLES_PER_ROW`` samples.
+
+        Each row is a strip from the previous row's last point (previous block too) through
+        its samples, logged at the time of its last sample; a short last row repeats its final
+        point. Sends hold at most ``PATH_ROWS_PER_CHUNK`` rows (see that constant).
+        """
+        k = PATH_SAMPLES_PER_ROW
+        points = np.column_stack([x, y, np.zeros_like(x)])
+        last = self._last_point.get(name)
+        if last is None:  # the run's first strip starts at its first sample
+            last = points[0]
+        self._last_point[name] = points[-1].copy()
+        self._bounds.add(x, y)
+        n = points.shape[0]
+        rows = -(-n // k)
+        padded = np.vstack([points, np.repeat(points[-1:], rows * k - n, axis=0)])
+        starts = np.vstack([last[None, :], padded[k - 1 : -1 : k]])  # previous row's end
+        strips = np.concatenate([starts[:, None, :], padded.reshape(rows, k, 3)], axis=1)
+        t_rows = t[np.minimum(np.arange(1, rows + 1) * k, n) - 1]
+        for lo in range(0, rows, PATH_ROWS_PER_CHUNK):
+            hi = lo + PATH_ROWS_PER_CHUNK
+            self._rec.send_columns(
+                self._path(f"world/{name}"),
+                indexes=[_sim_time(t_rows[lo:hi])],
+                columns=rr.LineStrips3D.columns(strips=strips[lo:hi]),
+            )
+
+    def finish(self, metrics: Mapping[str, object] | None, status: str = "ok") -> None:
+        """Log the metrics and the status, the whole desired path; flush and close.
+
+        Metrics go to ``text/metrics`` (markdown table) and to the recording property
+        ``metrics`` (``<vehicle>_metrics`` when shared). Closing writes the file's footer;
+        a shared stream is flushed, not closed. Calling it again does nothing.
+        """
+        if self._finished:
+            return
+        self._finished = True
+        rec = self._rec
+        if self._desired:
+            path = np.vstack(self._desired)
+            strip = np.column_stack([path, np.zeros(path.shape[0])])
+            rec.log(
+                self._path("world/desired_path"),
+                rr.LineStrips3D([strip], colors=[_GREY], radii=[_DESIRED_PATH_RADIUS]),
+                static=True,
+            )
+        rows = dict(metrics or {})
+        rec.log(
+            self._path("text/metrics"),
+            rr.TextDocument(
+                _markdown_table(f"Metrics: {self._label}", rows), media_type="text/markdown"
+            ),
+            static=True,
+        )
+        if rows:
+            name = "metrics" if self._owner else f"{self._prefix.strip('/')}_metrics"
+            rec.send_property(name, _property_values(rows))
+        self._log_status(status)
+        if self._owner:
+            eye = _top_view(self._bounds.box())
+            if eye is not None:  # the same layout, now looking down on the whole run
+                rec.send_blueprint(
+                    _blueprint([""], observer=self._controller == "ct", eye=eye),
+                    make_active=True,
+                    make_default=True,
+                )
+            rec.flush()
+            rec.disconnect()  # closes the file and writes its footer
+        else:
+            rec.flush()
+
+    def bounds(self) -> np.ndarray | None:
+        """[[x_min, y_min], [x_max, y_max]] of the paths logged so far (m), or None."""
+        return self._bounds.box()
+
+    def __enter__(self) -> RunRecorder:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.finish(None)
+        else:
+            self.finish(None, status=f"error: {exc_type.__name__}: {exc}")
+
+
+# ----------------------------------------------------------------------------- comparison
+
+
+def _blocks(samples: Mapping[str, np.ndarray], size: int) -> Iterator[dict[str, np.ndarray]]:
+    n = int(np.asarray(samples["t"]).shape[0])
+    for start in range(0, n, size):
+        yield {k: np.asarray(v)[start : start + size] for k, v in samples.items()}
+
+
+def _comparison_table(labels: Sequence[str], metrics: Sequence[Mapping]) -> str:
+    flat = [_flatten(m) for m in metrics]
+    keys = list(dict.fromkeys(k for m in flat for k in m))
+    lines = ["# Comparison", ""]
+    if not keys:
+        return "\n".join([*lines, "(no metrics)"]) + "\n"
+    lines += ["| metric | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    for key in keys:
+        cells = [_format_value(m[key]) if key in m else "" for m in flat]
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_comparison(
+    path: Path,
+    runs: Sequence[tuple[Mapping[str, np.ndarray], Mapping[str, object]]],
+    metrics: Sequence[Mapping] | None = None,
+) -> None:
+    """Write finished runs (samples, info) into one recording, one vehicle per run.
+
+    Each run is logged under ``/<vehicle>/`` (its label, sanitised and made unique), in its
+    own colour of ``PALETTE``; the plots are shared (one view shows every run's series).
+    An ``info["scenario"]`` TOML text becomes that vehicle's scenario document.
+    ``metrics`` (one mapping per run) go to each vehicle's text and to ``/comparison/metrics``.
+    """
+    runs = list(runs)
+    if not runs:
+        raise ValueError("write_comparison needs at least one run")
+    if metrics is not None and len(metrics) != len(runs):
+        raise ValueError(f"{len(metrics)} metrics for {len(runs)} runs")
+    labels = [str(info.get("label", f"run {i + 1}")) for i, (_, info) in enumerate(runs)]
+    names: list[str] = []
+    for label in labels:
+        name = base = _entity_name(label)
+        k = 2
+        while name in names or name == "comparison":
+            name, k = f"{base}_{k}", k + 1
+        names.append(name)
+
+    bounds = _Bounds()
+    for samples, _ in runs:
+        for _, kx, ky, _, _ in _PATHS:
+            if kx in samples and ky in samples:
+                bounds.add(np.asarray(samples[kx], float), np.asarray(samples[ky], float))
+    observer = any(str(info.get("controller", "")).lower() == "ct" for _, info in runs)
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(APPLICATION_ID)
+    rec.save(path)
+    rec.send_recording_name("Comparison: " + ", ".join(labels))
+    rec.send_blueprint(
+        _blueprint(
+            [f"/{n}" for n in names],
+            observer=observer,
+            eye=_top_view(bounds.box()),
+            comparison=True,
+        ),
+        make_active=True,
+        make_default=True,
+    )
+    for i, ((samples, info), name) in enumerate(zip(runs, names, strict=True)):
+        recorder = RunRecorder(
+            path, info, vehicle=name, color=PALETTE[i % len(PALETTE)], recording=rec
+        )
+        for block in _blocks(samples, COMPARISON_BLOCK):
+            recorder.log_block(block)
+        recorder.finish(metrics[i] if metrics is not None else None)
+    table = _comparison_table(labels, metrics if metrics is not None else [{} for _ in runs])
+    rec.log("comparison/metrics", rr.TextDocument(table, media_type="text/markdown"), static=True)
+    rec.flush()
+    rec.disconnect()
+
+
+# ----------------------------------------------------------------------------- read back
+
+
+def summarize(path: Path) -> dict:
+    """What a ``.rrd`` file holds, read with ``rerun.chunk.RrdReader`` (no viewer).
+
+    Returns a dict with ``path``; ``application_id`` and ``recording_id`` (of the first
+    recording store); ``recordings`` and ``blueprints`` (store counts); ``footer`` (False
+    for a file whose writer was killed before closing it: readable, but ``rerun rrd verify``
+    then needs ``--check-footers false``); ``entities``: ``{entity path: {"rows", "static_rows",
+    "components"}}`` (temporal rows, static rows, sorted component names); ``time_range``:
+    (first, last) ``sim_time`` in s, or None; ``rows``: total temporal rows.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reader = RrdReader(path)
+    footer = not any("footer" in str(w.message).lower() for w in caught)
+    recordings = reader.recordings()
+    entities: dict[str, dict] = {}
+    t_lo, t_hi = math.inf, -math.inf
+    total = 0
+    if recordings:
+        for chunk in reader.stream(store=recordings[0]).to_chunks():
+            entry = entities.setdefault(
+                chunk.entity_path, {"rows": 0, "static_rows": 0, "components": set()}
+            )
+            batch = chunk.to_record_batch()
+            for field in batch.schema:
+                meta = field.metadata or {}
+                if meta.get(b"rerun:kind") == b"data":
+                    entry["components"].add(field.name)
+            if chunk.is_static:
+                entry["static_rows"] += chunk.num_rows
+                continue
+            entry["rows"] += chunk.num_rows
+            total += chunk.num_rows
+            if TIMELINE in chunk.timeline_names and chunk.num_rows:
+                ns = pc.min_max(batch.column(TIMELINE).cast(pa.int64()))
+                t_lo = min(t_lo, ns["min"].as_py() * 1e-9)
+                t_hi = max(t_hi, ns["max"].as_py() * 1e-9)
+    for entry in entities.values():
+        entry["components"] = sorted(entry["components"])
+    first = recordings[0] if recordings else None
+    return {
+        "path": str(path),
+        "application_id": first.application_id if first else None,
+        "recording_id": first.recording_id if first else None,
+        "recordings": len(recordings),
+        "blueprints": len(reader.blueprints()),
+        "footer": footer,
+        "entities": dict(sorted(entities.items())),
+        "time_range": (t_lo, t_hi) if t_lo <= t_hi else None,
+        "rows": total,
+    }
