@@ -7,6 +7,7 @@ with switch times on step boundaries the comparison is like for like.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -63,3 +64,57 @@ def open_loop(
         _, first = np.unique(t, return_index=True)
         t, y = t[first], y[first]
     return t, y
+
+
+def closed_loop_ct(scenario, t_eval: np.ndarray, rtol: float = 1e-10, atol: float = 1e-10):
+    """The CT scenario's closed loop as one continuous-time ODE, integrated by SciPy.
+
+    Plant eqs. (1)-(3) plus the controller's own states (xi, tau_c) with the controller
+    evaluated continuously (no sample-and-hold): the limit the stepped MuJoCo loop converges
+    to as its timestep shrinks. The disturbance's noise is piecewise constant over its sample
+    time, so the integration restarts at every noise sample. Returns states (len(t_eval), 10):
+    (x, y, psi, u, v, r, xi_x, xi_y, tau_cu, tau_cr).
+    """
+    from auv_mj.disturbances import Disturbance
+    from auv_mj.trajectories import get_trajectory
+    from controllers import ct
+
+    if scenario.kind != "ct":
+        raise ValueError("closed_loop_ct needs a CT scenario")
+    params = scenario.controller_params()
+    vehicle = scenario.vehicle
+    dist = Disturbance(scenario.disturbance, vehicle, scenario.t_end)
+    traj = get_trajectory(scenario.table["trajectory"])
+    limits = scenario.input_limits
+
+    def rhs(t, s):
+        meas, cstate = s[:6], ct.CTState(*s[6:])
+        tau_u, tau_r = ct.output(cstate, params)
+        if limits is not None:
+            tau_u = min(max(tau_u, -limits[0]), limits[0])
+            tau_r = min(max(tau_r, -limits[1]), limits[1])
+        rate = ct.derivative(meas, traj.sample(t), cstate, params)
+        plant = derivative(meas, tau_u, tau_r, dist(t, s[3], s[4], s[5]), vehicle)
+        return np.concatenate((plant, rate))
+
+    init = scenario.table["initial"]
+    state = np.array([*init["pose"], *init["velocity"], *ct.initial_state(params)], float)
+    ts = scenario.disturbance.noise_sample_time if scenario.disturbance.noise else scenario.t_end
+    edges = np.append(np.arange(0.0, scenario.t_end, ts), scenario.t_end)
+    out = np.empty((len(t_eval), state.size))
+    if t_eval[0] == 0.0:
+        out[0] = state
+    for t0, t1 in itertools.pairwise(edges):
+        dist.hold(t0)
+        inside = t_eval[(t_eval > t0) & (t_eval <= t1)]
+        sol = solve_ivp(
+            rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol,
+            t_eval=np.append(inside, t1) if inside.size == 0 or inside[-1] != t1 else inside,
+        )  # fmt: skip
+        if not sol.success:
+            raise RuntimeError(f"reference integration failed: {sol.message}")
+        idx = np.searchsorted(t_eval, sol.t)
+        keep = (idx < len(t_eval)) & (t_eval[np.minimum(idx, len(t_eval) - 1)] == sol.t)
+        out[idx[keep]] = sol.y.T[keep]
+        state = sol.y[:, -1]
+    return out

@@ -1,0 +1,109 @@
+"""The total disturbance of eq. (40): model uncertainty, constant, sinusoid and white noise.
+
+    tau_d1 = 0.1  f_u - 3 + 2   sin(0.2 t) + 2 eps_1
+    tau_d2 = 0.2  f_v + 5 + 0.2 sin(0.2 t) + 5 eps_2          (40)
+    tau_d3 = 0.15 f_r + 2 +     sin(0.1 t) + 3 eps_3
+
+Implemented as printed, in body-frame N, N, N m. Two readings had to be chosen:
+
+- ``0.1 f_u`` adds an acceleration-like quantity (f_u of eq. (3), m/s^2) to a force: the
+  number is used as a force in N, as the paper prints it (NOTES).
+- ``eps(5)``, "zero-mean white noise with power intensity of 5%", is read as Simulink's
+  Band-Limited White Noise block with noise power P = 0.05: a zero-mean Gaussian sample held
+  for a sample time Ts, with variance P / Ts. The paper does not print Ts; the default here is
+  0.1 s (a parameter: ``disturbance.noise_sample_time``), giving a standard deviation of
+  sqrt(0.05 / 0.1) = 0.71 before the gains 2, 5, 3. The three channels are independent.
+
+The noise is a sampled input like the actuator command: the simulator calls :meth:`hold` at
+the start of every physics step, so the held value never changes inside a step (an RK4 stage
+never straddles a noise switch), and the samples are drawn from a seeded generator up front,
+so the same seed gives the same noise whatever the timestep.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from auv_mj.dynamics import f_uvr
+from auv_mj.params import VehicleParams
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class DisturbanceParams:
+    """Coefficients of eq. (40), per channel (surge N, sway N, yaw N m)."""
+
+    uncertainty: Vec3 = (0.1, 0.2, 0.15)  # gains on (f_u, f_v, f_r)
+    constant: Vec3 = (-3.0, 5.0, 2.0)
+    amplitude: Vec3 = (2.0, 0.2, 1.0)
+    frequency: Vec3 = (0.2, 0.2, 0.1)  # rad/s
+    noise_gain: Vec3 = (2.0, 5.0, 3.0)
+    noise: bool = True  # switch the white noise on or off
+    noise_power: float = 0.05  # P of the band-limited white noise
+    noise_sample_time: float = 0.1  # Ts, s
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("uncertainty", "constant", "amplitude", "frequency", "noise_gain"):
+            value = getattr(self, name)
+            if len(value) != 3 or not all(math.isfinite(float(x)) for x in value):
+                raise ValueError(f"disturbance.{name} must be 3 finite numbers, got {value!r}")
+        if not (math.isfinite(self.noise_power) and self.noise_power >= 0):
+            raise ValueError(f"disturbance.noise_power must be >= 0, got {self.noise_power!r}")
+        if not (math.isfinite(self.noise_sample_time) and self.noise_sample_time > 0):
+            raise ValueError(
+                f"disturbance.noise_sample_time must be > 0 s, got {self.noise_sample_time!r}"
+            )
+
+
+NONE = DisturbanceParams(
+    uncertainty=(0.0, 0.0, 0.0),
+    constant=(0.0, 0.0, 0.0),
+    amplitude=(0.0, 0.0, 0.0),
+    noise=False,
+)
+"""No disturbance at all."""
+
+
+class Disturbance:
+    """tau_d(t, u, v, r) of eq. (40) for one run: call :meth:`hold` once per physics step."""
+
+    def __init__(self, params: DisturbanceParams, vehicle: VehicleParams, t_end: float):
+        self.params = params
+        self.vehicle = vehicle
+        self._ku, self._kv, self._kr = (float(x) for x in params.uncertainty)
+        self._c = tuple(float(x) for x in params.constant)
+        self._a = tuple(float(x) for x in params.amplitude)
+        self._w = tuple(float(x) for x in params.frequency)
+        n = math.floor(t_end / params.noise_sample_time) + 2
+        sigma = math.sqrt(params.noise_power / params.noise_sample_time)
+        rng = np.random.default_rng(params.seed)
+        samples = rng.standard_normal((n, 3)) * sigma * np.asarray(params.noise_gain, float)
+        self._samples = samples if params.noise else np.zeros((n, 3))
+        self._rows = self._samples.tolist()
+        self._held: Vec3 = (0.0, 0.0, 0.0)
+        self._held_index = -1
+
+    def noise_at(self, t: float) -> Vec3:
+        """The noise terms (gain x eps) in force at time t: sample floor(t / Ts)."""
+        k = min(math.floor(t / self.params.noise_sample_time + 1e-9), len(self._rows) - 1)
+        n1, n2, n3 = self._rows[max(k, 0)]
+        return n1, n2, n3
+
+    def hold(self, t: float) -> None:
+        """Latch the noise sample for the step starting at t (the step's inputs are held)."""
+        self._held = self.noise_at(t)
+
+    def __call__(self, t: float, u: float, v: float, r: float) -> Vec3:
+        """Body-frame (tau_d1 N, tau_d2 N, tau_d3 N m) at time t and velocity (u, v, r)."""
+        fu, fv, fr = f_uvr(u, v, r, self.vehicle)
+        c, a, w, n = self._c, self._a, self._w, self._held
+        return (
+            self._ku * fu + c[0] + a[0] * math.sin(w[0] * t) + n[0],
+            self._kv * fv + c[1] + a[1] * math.sin(w[1] * t) + n[1],
+            self._kr * fr + c[2] + a[2] * math.sin(w[2] * t) + n[2],
+        )
