@@ -102,7 +102,7 @@ class _Signal:
     shade: int = 0  # tint in a comparison: 0 vehicle colour, 1 lighter, 2 darker
 
 
-_SIGNALS: dict[str, _Signal] = {
+SIGNALS: dict[str, _Signal] = {
     "eta_e1": _Signal("errors/position", "eta_e1 = |(x, y) - (x_d, y_d)|", "m", _BLUE),
     "eta_e2": _Signal("errors/position", "eta_e2 = |(x_r, y_r) - (x_d, y_d)|", "m", _ORANGE, 1),
     "psi_e": _Signal("errors/heading", "psi_e = psi - psi_d", "rad", _GREEN),
@@ -243,6 +243,8 @@ def _property_values(rows: Mapping[str, object]) -> rr.AnyValues:
     values: dict[str, object] = {}
     for key, value in _flatten(rows).items():
         name = re.sub(r"[^A-Za-z0-9_]+", "_", key)
+        if value is None:  # "not available" (e.g. never settled): in the text table only
+            continue
         if isinstance(value, bool | np.bool_):
             values[name] = bool(value)
         elif isinstance(value, int | float | np.integer | np.floating):
@@ -456,7 +458,7 @@ class RunRecorder:
 
     def _signal_entity(self, key: str) -> str:
         """The plots/ entity of sample key ``key``, styled (static SeriesLines) on first use."""
-        signal = _SIGNALS.get(key)
+        signal = SIGNALS.get(key)
         if signal is None:
             signal = _Signal("other", key, "", PALETTE[len(self._styled) % len(PALETTE)])
             entity = self._path(f"plots/other/{_entity_name(key)}")

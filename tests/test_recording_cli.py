@@ -1,0 +1,92 @@
+"""The recordings `auv-mj run` and `compare` write: equal to the CSV, complete, verifiable."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_recording import ns, read_chunks, read_series, verify
+
+from auv_mj import outputs
+from auv_mj.cli import main
+from viz.recording import SIGNALS
+
+QUIET = ["--quiet", "--force"]
+
+
+@pytest.fixture(scope="module")
+def case_runs(tmp_path_factory):
+    """The four cases, full length, at the defaults, with their recordings."""
+    root = tmp_path_factory.mktemp("cases")
+    for name in ("case1", "case2", "case3", "case4"):
+        assert main(["run", name, "--out", str(root / name), *QUIET]) == 0
+    return root
+
+
+def test_recorded_scalars_equal_the_csv_at_the_same_times(case_runs):
+    for name in ("case1", "case2"):
+        series = outputs.read_csv(case_runs / name / "timeseries.csv")
+        _, chunks = read_chunks(case_runs / name / "recording.rrd")
+        for key, signal in SIGNALS.items():
+            if key not in series:
+                continue
+            t, v = read_series(chunks, f"/plots/{signal.group}/{key}")
+            np.testing.assert_array_equal(t, ns(series["t"]), err_msg=f"{name} {key}")
+            np.testing.assert_allclose(v, series[key], rtol=0, atol=1e-9, err_msg=key)
+
+
+def test_recording_holds_mesh_blueprint_scene_and_text(case_runs):
+    _, chunks = read_chunks(case_runs / "case1" / "recording.rrd")
+    entities = {c.entity_path for c in chunks}
+    for entity in (
+        "/world/auv",
+        "/world/auv/hull",
+        "/world/actual",
+        "/world/reference",
+        "/world/desired",
+        "/world/desired_path",
+        "/text/scenario",
+        "/text/metrics",
+        "/text/status",
+    ):
+        assert entity in entities, entity
+    hull = [c for c in chunks if c.entity_path == "/world/auv/hull"]
+    names = set().union(*(c.to_record_batch().schema.names for c in hull))
+    assert "Mesh3D:vertex_positions" in names
+    from viz.recording import summarize
+
+    summary = summarize(case_runs / "case1" / "recording.rrd")
+    assert summary["blueprints"] >= 1 and summary["footer"]
+
+
+@pytest.mark.parametrize("name", ["case1", "case2", "case3", "case4"])
+def test_rrd_verify_passes_for_every_case(case_runs, tmp_path, name):
+    proc = verify(case_runs / name / "recording.rrd", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_rrd_verify_passes_for_a_comparison(case_runs, tmp_path):
+    out = tmp_path / "cmp"
+    assert (
+        main(
+            [
+                "compare",
+                str(case_runs / "case1"),
+                str(case_runs / "case2"),
+                "--out",
+                str(out),
+                *QUIET,
+            ]
+        )
+        == 0
+    )
+    proc = verify(out / "recording.rrd", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    _, chunks = read_chunks(out / "recording.rrd")
+    vehicles = {c.entity_path.split("/")[1] for c in chunks if "/world/auv/hull" in c.entity_path}
+    assert len(vehicles) == 2
+
+
+def test_no_record_writes_no_recording(tmp_path):
+    out = tmp_path / "nr"
+    assert main(["run", "--out", str(out), "--set", "t_end=5.0", "--no-record", *QUIET]) == 0
+    assert not (out / "recording.rrd").exists()
