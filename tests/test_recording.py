@@ -373,8 +373,11 @@ def test_blueprint_lays_out_the_paper_figures(ct_chunks):
     ):
         assert f"/plots/{group}/**" in queries
     assert "/world/**" in queries
-    # the paths accumulate up to the cursor: (-inf, cursor + 0]
-    assert time_ranges == [{"timeline": "sim_time", "range": {"start": None, "end": 0}}]
+    # the paths and every plot accumulate up to the cursor: (-inf, cursor + 0]
+    assert time_ranges and all(
+        r == {"timeline": "sim_time", "range": {"start": None, "end": 0}} for r in time_ranges
+    )
+    assert len(time_ranges) == 1 + sum(k == "TimeSeries" for k in kinds)
 
 
 def test_summarize(ct_file, ct_run):

@@ -89,6 +89,7 @@ _HULL_YELLOW = (240, 200, 40)  # the REMUS 100's hull colour, for a single run
 
 _PATH_RADIUS = 0.06  # m, line radius of the growing paths
 _DESIRED_PATH_RADIUS = 0.03  # m, the static whole desired path
+_REFERENCE_LIFT = 0.05  # m, height of the reference-point path above the plane
 
 
 @dataclass(frozen=True)
@@ -141,18 +142,18 @@ _PATHS: tuple[tuple[str, str, str, Rgb, int], ...] = (
 
 # Time-series views: (name, groups under plots/); the main tab then the details tab.
 _ERROR_VIEWS = (
-    ("Position error eta_e1, eta_e2 [m] (Fig. 4a)", "errors/position"),
-    ("Heading error psi_e [rad] (Fig. 4b)", "errors/heading"),
+    ("eta_e1, eta_e2 [m] (Fig. 4a)", "errors/position"),
+    ("psi_e [rad] (Fig. 4b)", "errors/heading"),
 )
 _INPUT_VIEWS = (
-    ("Surge force tau_u [N] (Fig. 6a)", "inputs/surge"),
-    ("Yaw moment tau_r [N m] (Fig. 6b)", "inputs/yaw"),
+    ("tau_u [N] (Fig. 6a)", "inputs/surge"),
+    ("tau_r [N m] (Fig. 6b)", "inputs/yaw"),
 )
 _OBSERVER_VIEWS = (
-    ("DO: Delta_x and estimate [m/s^2] (Fig. 5)", "observer/x"),
-    ("DO: Delta_y and estimate [m/s^2] (Fig. 5)", "observer/y"),
+    ("DO x [m/s^2] (Fig. 5)", "observer/x"),
+    ("DO y [m/s^2] (Fig. 5)", "observer/y"),
 )
-_VELOCITY_VIEW = ("Body velocities u, v [m/s], r [rad/s]", "velocities")
+_VELOCITY_VIEW = ("u, v [m/s], r [rad/s]", "velocities")
 _DETAIL_VIEWS = (
     ("Disturbances tau_d (eq. 40)", "disturbances"),
     ("Controller internals", "controller"),
@@ -308,10 +309,21 @@ def _blueprint(
     """The layout of Figures 3-6 for the runs under ``prefixes`` ("" for a single run)."""
 
     def series(name: str, group: str) -> rrb.TimeSeriesView:
+        # the whole history up to the cursor (the default is a window around it), legend in
+        # the corner where the curves of a converging run are least likely to be
         return rrb.TimeSeriesView(
-            name=name, origin="/", contents=[f"{p}/plots/{group}/**" for p in prefixes]
+            name=name,
+            origin="/",
+            contents=[f"{p}/plots/{group}/**" for p in prefixes],
+            time_ranges=history,
+            axis_x=rrb.TimeAxis(view_range=whole),
+            plot_legend=rrb.PlotLegend(rrb.Corner2D.RightTop),
         )
 
+    whole = rrb.TimeRange(
+        start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
+    )
+    history = rrb.VisibleTimeRange(TIMELINE, range=whole)
     scene = rrb.Spatial3DView(
         name="Trajectory, top view (Fig. 3)",
         origin="/",
@@ -319,11 +331,7 @@ def _blueprint(
         line_grid=True,
         eye_controls=eye,
         # segments of the paths up to the cursor; transforms are always latest-at (#723)
-        time_ranges=rrb.VisibleTimeRange(
-            TIMELINE,
-            start=rrb.TimeRangeBoundary.infinite(),
-            end=rrb.TimeRangeBoundary.cursor_relative(),
-        ),
+        time_ranges=history,
     )
     rows: list[rrb.Container | rrb.View] = [
         rrb.Horizontal(*(series(n, g) for n, g in _ERROR_VIEWS)),
@@ -346,7 +354,8 @@ def _blueprint(
         rrb.Tabs(run_tab, details_tab, text_tab, active_tab=0),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="expanded", timeline=TIMELINE),
+        # opens at the latest data (the whole run, for a finished file), panel kept small
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"),
     )
 
 
@@ -485,6 +494,12 @@ class RunRecorder:
         rec.log(self._path("world"), rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         hull_color = _HULL_YELLOW if self._color is None else self._color
         rec.log(self._path("world/auv/hull"), _hull_mesh(hull_color), static=True)
+        # the 1.3 m hull is sub-pixel on a 300 m path: a marker of fixed screen size shows it
+        rec.log(
+            self._path("world/auv/marker"),
+            rr.Points3D([[0.0, 0.0, 0.0]], radii=rr.Radius.ui_points(7.0), colors=[hull_color]),
+            static=True,
+        )
         for name, _, _, default, shade in _PATHS:
             color = _DARK if name == "desired" else self._series_color(default, shade)
             rec.log(
@@ -584,7 +599,10 @@ class RunRecorder:
         point. Sends hold at most ``PATH_ROWS_PER_CHUNK`` rows (see that constant).
         """
         k = PATH_SAMPLES_PER_ROW
-        points = np.column_stack([x, y, np.zeros_like(x)])
+        # the reference point path runs 0.35 m from the actual one: lift it 5 cm so the two
+        # lines do not fight for the same pixels
+        z = _REFERENCE_LIFT if name == "reference" else 0.0
+        points = np.column_stack([x, y, np.full_like(x, z)])
         last = self._last_point.get(name)
         if last is None:  # the run's first strip starts at its first sample
             last = points[0]
