@@ -5,7 +5,14 @@ installs a single dispatcher there that looks up the handler registered for the 
 being stepped, so two simulations in one process never see each other's forces and any
 other ``MjData`` steps as if nothing were installed.
 
-The dispatcher is installed while at least one handler is registered and removed when the
+The common case, one simulation, skips the dispatcher: a handler registered with
+``guarded=True`` promises to return at once, touching nothing, when called with any
+``MjData`` but its own (its first statement is ``if d is not data: return``). While it is
+the only handler registered it is installed as the callback itself, which saves a Python
+call and a dictionary look-up at every evaluation (four per RK4 step); as soon as a second
+simulation registers, the dispatcher takes over again.
+
+The callback is installed while at least one handler is registered and removed when the
 last one leaves (:func:`register` / :func:`unregister`, or the :func:`registered` context
 manager, which also removes it when the body raises). While any Python callback is
 installed MuJoCo cannot compile models ("Python exception raised"), so compile inside
@@ -22,6 +29,8 @@ import mujoco
 Handler = Callable[[mujoco.MjModel, mujoco.MjData], None]
 
 _handlers: dict[int, Handler] = {}
+_guarded: set[int] = set()  # ids of data whose handler checks the MjData itself
+_installed: Handler | None = None  # what auv-mj last installed (dispatcher or a handler)
 
 
 class CallbackError(RuntimeError):
@@ -36,44 +45,84 @@ def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         handler(m, d)
 
 
-def installed() -> bool:
-    """True when auv-mj's dispatcher is MuJoCo's current control callback."""
-    return mujoco.get_mjcb_control() is _dispatch
+def _wanted() -> Handler | None:
+    """The callback the current registrations need: None, one guarded handler, or the
+    dispatcher."""
+    if not _handlers:
+        return None
+    if len(_handlers) == 1:
+        ((key, handler),) = _handlers.items()
+        if key in _guarded:
+            return handler
+    return _dispatch
 
 
-def _install() -> None:
+def _ours(current: object) -> bool:
+    return current is not None and (current is _installed or current is _dispatch)
+
+
+def _foreign_error(current: object) -> CallbackError:
+    return CallbackError(
+        f"another mjcb_control callback ({current!r}) is installed; auv-mj will not "
+        "replace it. Remove it with mujoco.set_mjcb_control(None) first."
+    )
+
+
+def _sync() -> None:
+    """Make MuJoCo's callback what the registrations need, unless someone else's is there."""
+    global _installed
     current = mujoco.get_mjcb_control()
-    if current is None:
-        mujoco.set_mjcb_control(_dispatch)
-    elif current is not _dispatch:
-        raise CallbackError(
-            f"another mjcb_control callback ({current!r}) is installed; auv-mj will not "
-            "replace it. Remove it with mujoco.set_mjcb_control(None) first."
-        )
+    if current is not None and not _ours(current):
+        raise _foreign_error(current)
+    want = _wanted()
+    if current is not want:
+        mujoco.set_mjcb_control(want)
+    _installed = want
 
 
-def _uninstall() -> None:
-    if mujoco.get_mjcb_control() is _dispatch:
-        mujoco.set_mjcb_control(None)
+def installed() -> bool:
+    """True when auv-mj's callback (dispatcher or a single handler) is MuJoCo's current one."""
+    return _ours(mujoco.get_mjcb_control())
 
 
 def ensure_installed() -> None:
-    """Install the dispatcher if handlers are registered and it is missing (cheap check)."""
-    if _handlers and mujoco.get_mjcb_control() is not _dispatch:
-        _install()
+    """Install auv-mj's callback if handlers are registered and it is missing (cheap check)."""
+    if _handlers and mujoco.get_mjcb_control() is not _installed:
+        _sync()
 
 
-def register(data: mujoco.MjData, handler: Handler) -> None:
-    """Route callbacks for ``data`` to ``handler``; installs the dispatcher if needed."""
-    _install()
-    _handlers[id(data)] = handler
+def register(data: mujoco.MjData, handler: Handler, *, guarded: bool = False) -> None:
+    """Route callbacks for ``data`` to ``handler``; installs the callback if needed.
+
+    ``guarded=True``: ``handler`` itself returns without effect for any other ``MjData``,
+    so it may be installed directly while it is the only one (see the module docstring).
+    Raises :class:`CallbackError`, registering nothing, if a foreign callback is installed.
+    """
+    current = mujoco.get_mjcb_control()
+    if current is not None and not _ours(current):
+        raise _foreign_error(current)
+    key = id(data)
+    _handlers[key] = handler
+    if guarded:
+        _guarded.add(key)
+    else:
+        _guarded.discard(key)
+    _sync()
 
 
 def unregister(data: mujoco.MjData) -> None:
-    """Stop routing ``data``; removes the dispatcher when no handler is left. Idempotent."""
-    _handlers.pop(id(data), None)
-    if not _handlers:
-        _uninstall()
+    """Stop routing ``data``; removes the callback when no handler is left. Idempotent.
+
+    Never raises: a foreign callback installed meanwhile is left in place.
+    """
+    global _installed
+    key = id(data)
+    _handlers.pop(key, None)
+    _guarded.discard(key)
+    if _ours(mujoco.get_mjcb_control()):
+        _sync()
+    elif not _handlers:
+        _installed = None
 
 
 def is_registered(data: mujoco.MjData) -> bool:
@@ -81,9 +130,9 @@ def is_registered(data: mujoco.MjData) -> bool:
 
 
 @contextmanager
-def registered(data: mujoco.MjData, handler: Handler) -> Iterator[None]:
+def registered(data: mujoco.MjData, handler: Handler, *, guarded: bool = False) -> Iterator[None]:
     """Register ``handler`` for the duration of the block, removing it even on error."""
-    register(data, handler)
+    register(data, handler, guarded=guarded)
     try:
         yield
     finally:
@@ -93,12 +142,15 @@ def registered(data: mujoco.MjData, handler: Handler) -> Iterator[None]:
 @contextmanager
 def suspended() -> Iterator[None]:
     """Remove whatever control callback is installed for the block (to compile a model),
-    then put it back (auv-mj's dispatcher only if handlers are still registered)."""
+    then put it back (auv-mj's own only if handlers are still registered)."""
     previous = mujoco.get_mjcb_control()
     if previous is not None:
         mujoco.set_mjcb_control(None)
     try:
         yield
     finally:
-        if previous is not None and (previous is not _dispatch or _handlers):
-            mujoco.set_mjcb_control(previous)
+        if previous is not None:
+            if _ours(previous):
+                _sync()
+            else:
+                mujoco.set_mjcb_control(previous)

@@ -70,27 +70,30 @@ NONE = DisturbanceParams(
 
 
 class Disturbance:
-    """tau_d(t, u, v, r) of eq. (40) for one run: call :meth:`hold` once per physics step."""
+    """tau_d(t, u, v, r) of eq. (40) for one run: call :meth:`hold` once per physics step.
+
+    Eq. (40) depends on the state only through f_u, f_v, f_r of eq. (3); :meth:`of_f` is the
+    equation itself, given f, and calling the object evaluates f with
+    :func:`auv_mj.dynamics.f_uvr` first. The MuJoCo plant, which computes f in its own solve,
+    calls :meth:`of_f` directly (see :meth:`auv_mj.plant.Plant.set_disturbance`).
+    """
 
     def __init__(self, params: DisturbanceParams, vehicle: VehicleParams, t_end: float):
         self.params = params
         self.vehicle = vehicle
-        self._ku, self._kv, self._kr = (float(x) for x in params.uncertainty)
-        self._c = tuple(float(x) for x in params.constant)
-        self._a = tuple(float(x) for x in params.amplitude)
-        self._w = tuple(float(x) for x in params.frequency)
         n = math.floor(t_end / params.noise_sample_time) + 2
         sigma = math.sqrt(params.noise_power / params.noise_sample_time)
         rng = np.random.default_rng(params.seed)
         samples = rng.standard_normal((n, 3)) * sigma * np.asarray(params.noise_gain, float)
         self._samples = samples if params.noise else np.zeros((n, 3))
         self._rows = self._samples.tolist()
+        self._ts, self._last = float(params.noise_sample_time), len(self._rows) - 1
         self._held: Vec3 = (0.0, 0.0, 0.0)
-        self._held_index = -1
+        self.of_f = self._make_of_f()
 
     def noise_at(self, t: float) -> Vec3:
         """The noise terms (gain x eps) in force at time t: sample floor(t / Ts)."""
-        k = min(math.floor(t / self.params.noise_sample_time + 1e-9), len(self._rows) - 1)
+        k = min(math.floor(t / self._ts + 1e-9), self._last)
         n1, n2, n3 = self._rows[max(k, 0)]
         return n1, n2, n3
 
@@ -98,12 +101,27 @@ class Disturbance:
         """Latch the noise sample for the step starting at t (the step's inputs are held)."""
         self._held = self.noise_at(t)
 
+    def _make_of_f(self):
+        # eq. (40) with its coefficients bound as plain floats: it runs at every RK4 stage.
+        ku, kv, kr = (float(x) for x in self.params.uncertainty)
+        c1, c2, c3 = (float(x) for x in self.params.constant)
+        a1, a2, a3 = (float(x) for x in self.params.amplitude)
+        w1, w2, w3 = (float(x) for x in self.params.frequency)
+        sin = math.sin
+
+        def of_f(t: float, f_u: float, f_v: float, f_r: float) -> Vec3:
+            """Body-frame (tau_d1 N, tau_d2 N, tau_d3 N m) at time t, given f_u, f_v (m/s^2)
+            and f_r (rad/s^2) of eq. (3) at the current state: eq. (40)."""
+            n1, n2, n3 = self._held
+            return (
+                ku * f_u + c1 + a1 * sin(w1 * t) + n1,
+                kv * f_v + c2 + a2 * sin(w2 * t) + n2,
+                kr * f_r + c3 + a3 * sin(w3 * t) + n3,
+            )
+
+        return of_f
+
     def __call__(self, t: float, u: float, v: float, r: float) -> Vec3:
         """Body-frame (tau_d1 N, tau_d2 N, tau_d3 N m) at time t and velocity (u, v, r)."""
-        fu, fv, fr = f_uvr(u, v, r, self.vehicle)
-        c, a, w, n = self._c, self._a, self._w, self._held
-        return (
-            self._ku * fu + c[0] + a[0] * math.sin(w[0] * t) + n[0],
-            self._kv * fv + c[1] + a[1] * math.sin(w[1] * t) + n[1],
-            self._kr * fr + c[2] + a[2] * math.sin(w[2] * t) + n[2],
-        )
+        f_u, f_v, f_r = f_uvr(u, v, r, self.vehicle)
+        return self.of_f(t, f_u, f_v, f_r)

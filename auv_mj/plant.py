@@ -34,9 +34,14 @@ from auv_mj.paths import models_dir
 Disturbance = Callable[[float, float, float, float], tuple[float, float, float]]
 """tau_d(t, u, v, r) -> (tau_d1, tau_d2, tau_d3): body-frame N, N, N m (eq. (2))."""
 
+DisturbanceOfF = Callable[[float, float, float, float], tuple[float, float, float]]
+"""tau_d(t, f_u, f_v, f_r): a disturbance that depends on the state only through f of eq. (3)
+(m/s^2, m/s^2, rad/s^2), as eq. (40) does; offered as a disturbance's ``of_f`` method."""
+
 JOINTS = ("x", "y", "yaw")
 ACTUATORS = ("surge", "yaw")
 BODY = "hull"
+MAX_INPUT = 1e9  # N, N m: beyond this (or non-finite) MuJoCo 4.0's actuation hangs
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -59,6 +64,9 @@ class PlantState(NamedTuple):
     r: float
 
 
+_new_state = tuple.__new__
+
+
 def _no_disturbance(t: float, u: float, v: float, r: float) -> tuple[float, float, float]:
     return (0.0, 0.0, 0.0)
 
@@ -78,17 +86,47 @@ class Hydrodynamics:
     ``mj_jacDot`` and ``mj_fullM`` (any joint tree, e.g. a 6-DOF free joint), and one in plain
     floats for the planar slide-slide-hinge hull, whose Jacobian is a rotation by psi and whose
     bias force is identically zero. The planar one is used when the model has that structure;
-    a test holds the two equal.
+    a test holds the two equal. Both handlers return at once when called with any MjData but
+    their own, so the planar one can be installed as MuJoCo's callback directly.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: VehicleParams):
         self.params = params
-        self.disturbance: Disturbance = _no_disturbance
         self.planar = _is_planar(model, model.body(BODY).id)
+        self._rigid = _rigid_diagonal(model, data)
+        self.set_disturbance(None)
         self.general = self._make_general(model, data)
         self.handler: callbacks.Handler = (
             self._make_planar(model, data) if self.planar else self.general
         )
+
+    @property
+    def disturbance(self) -> Disturbance:
+        """tau_d(t, u, v, r) applied at every evaluation (assigning it calls
+        :meth:`set_disturbance`)."""
+        return self._disturbance
+
+    @disturbance.setter
+    def disturbance(self, disturbance: Disturbance | None) -> None:
+        self.set_disturbance(disturbance)
+
+    def set_disturbance(self, disturbance: Disturbance | None) -> None:
+        """tau_d(t, u, v, r), or None for none. See :meth:`Plant.set_disturbance`."""
+        self._disturbance: Disturbance = _no_disturbance if disturbance is None else disturbance
+        self._disturbed = disturbance is not None  # False: tau_d = 0, nothing is called
+        self._disturbance_f: DisturbanceOfF | None = None
+        of_f = getattr(disturbance, "of_f", None)
+        m_lin, m_rot = self._rigid
+        if (
+            self.planar
+            and callable(of_f)
+            and getattr(disturbance, "vehicle", None) == self.params
+            and (m_lin, m_rot) == (self.params.m, self.params.Iz)
+        ):
+            # The planar solve computes eq. (3)'s f_u, f_v, f_r of exactly this model anyway
+            # (the MJCF's rigid mass and inertia are the params'), so hand them over instead
+            # of letting the disturbance evaluate the hydrodynamics a second time.
+            self._disturbance_f = of_f
 
     def _fail(self, d: mujoco.MjData, exc: Exception) -> callbacks.CallbackError:
         return callbacks.CallbackError(
@@ -97,10 +135,7 @@ class Hydrodynamics:
         )
 
     def _make_planar(self, model: mujoco.MjModel, data: mujoco.MjData) -> callbacks.Handler:
-        full = np.zeros((model.nv, model.nv))
-        mujoco.mj_forward(model, data)
-        mujoco.mj_fullM(model, data, full)  # diag(m, m, Iz + armature), constant
-        m_lin, m_rot = float(full[0, 0]), float(full[2, 2])
+        m_lin, m_rot = self._rigid  # diag(m, m, Iz + armature), constant
         params = self.params
         a1, a2, _, _, _, a6 = params.added_mass
         inv_u, inv_v, inv_r = 1.0 / (m_lin + a1), 1.0 / (m_lin + a2), 1.0 / (m_rot + a6)
@@ -109,6 +144,8 @@ class Hydrodynamics:
         fwd_actuation, cos, sin = mujoco.mj_fwdActuation, math.cos, math.sin
 
         def planar(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+            if d is not data:
+                return  # another simulation's MjData: never touch it
             try:
                 fwd_actuation(m, d)
                 psi = qpos[2]
@@ -116,27 +153,35 @@ class Hydrodynamics:
                 c, s = cos(psi), sin(psi)
                 u = c * xd + s * yd
                 v = -s * xd + c * yd
-                # F_o: every other generalized force (qfrc_bias is zero for this structure).
+                # F_o: every other generalized force (qfrc_bias is zero for this structure),
+                # and its body-frame components F_b = J^-T F_o.
                 p0, p1, p2 = passive.tolist()
                 q0, q1, q2 = applied.tolist()
                 t0, t1, t2 = actuator.tolist()
                 fx, fy, fn = p0 + q0 + t0, p1 + q1 + t1, p2 + q2 + t2
+                fbu, fbv = c * fx + s * fy, -s * fx + c * fy
                 hx, hy, hn = planar_force(u, v, r, params)
-                d1, d2, d3 = self.disturbance(d.time, u, v, r)
-                hx += d1
-                hy += d2
-                hn += d3
                 # Body-frame eq. (2), rigid plus added mass, solved for nu_dot:
-                # (m + a1) u_dot = F_u + h_u + m v r,  (m + a2) v_dot = F_v + h_v - m u r, ...
-                u_dot = (c * fx + s * fy + hx + m_lin * v * r) * inv_u
-                v_dot = (-s * fx + c * fy + hy - m_lin * u * r) * inv_v
-                r_dot = (fn + hn) * inv_r
+                # (m + a1) u_dot = F_u + h_u + m v r + tau_d1, ..., i.e. eq. (3):
+                # nu_dot = f + M^-1 (F_b + tau_d) with f = (f_u, f_v, f_r) below.
+                f_u = (hx + m_lin * v * r) * inv_u
+                f_v = (hy - m_lin * u * r) * inv_v
+                f_r = hn * inv_r
+                if self._disturbance_f is not None:
+                    d1, d2, d3 = self._disturbance_f(d.time, f_u, f_v, f_r)
+                elif self._disturbed:
+                    d1, d2, d3 = self._disturbance(d.time, u, v, r)
+                else:
+                    d1 = d2 = d3 = 0.0
+                u_dot = f_u + (fbu + d1) * inv_u
+                v_dot = f_v + (fbv + d2) * inv_v
+                r_dot = f_r + (fn + d3) * inv_r
                 # Callback wrench h + tau_d - M_A nu_dot, rotated to generalized forces.
-                bx = hx - a1 * u_dot
-                by = hy - a2 * v_dot
+                bx = hx + d1 - a1 * u_dot
+                by = hy + d2 - a2 * v_dot
                 passive[0] = p0 + c * bx - s * by
                 passive[1] = p1 + s * bx + c * by
-                passive[2] = p2 + hn - a6 * r_dot
+                passive[2] = p2 + hn + d3 - a6 * r_dot
             except Exception as exc:
                 raise self._fail(d, exc) from exc
 
@@ -152,6 +197,8 @@ class Hydrodynamics:
         params = self.params
 
         def general(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+            if d is not data:
+                return  # another simulation's MjData: never touch it
             try:
                 mujoco.mj_fwdActuation(m, d)
                 mujoco.mj_jacBody(m, d, jacp, jacr, body)
@@ -166,7 +213,7 @@ class Hydrodynamics:
                     (rot_t @ (jacp_dot @ qvel) - np.cross(ang, lin), rot_t @ (jacr_dot @ qvel))
                 )
                 u, v, r = float(nu[0]), float(nu[1]), float(nu[5])
-                d1, d2, d3 = self.disturbance(d.time, u, v, r)
+                d1, d2, d3 = self._disturbance(d.time, u, v, r)
                 wrench = np.array(body_force(tuple(nu.tolist()), params))
                 wrench += (d1, d2, 0.0, 0.0, 0.0, d3)
                 mujoco.mj_fullM(m, d, mass)
@@ -181,6 +228,15 @@ class Hydrodynamics:
                 raise self._fail(d, exc) from exc
 
         return general
+
+
+def _rigid_diagonal(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
+    """(M[0, 0], M[-1, -1]) of the joint-space mass matrix: for the planar hull the rigid
+    mass m and the yaw inertia Iz (plus armature), constant."""
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_forward(model, data)
+    mujoco.mj_fullM(model, data, full)
+    return float(full[0, 0]), float(full[-1, -1])
 
 
 def _is_planar(model: mujoco.MjModel, body: int) -> bool:
@@ -212,6 +268,7 @@ class Plant:
         self.params = params
         self.hydro = Hydrodynamics(model, self.data, params)
         self._ctrl = self.data.ctrl
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._act = {name: model.actuator(name).id for name in ACTUATORS}
         self._depth = 0
 
@@ -268,17 +325,19 @@ class Plant:
         """Body-frame tau_d of eq. (2): a constant triple, or a function (t, u, v, r) -> triple.
 
         The function is evaluated at every integrator stage (stage time and state), so a
-        smooth disturbance keeps the integrator's order.
+        smooth disturbance keeps the integrator's order. If it also has an ``of_f(t, f_u, f_v,
+        f_r)`` method and a ``vehicle`` equal to this plant's params (as
+        :class:`auv_mj.disturbances.Disturbance` has), the planar plant calls that instead
+        with the f of eq. (3) its own solve computes, so the hydrodynamics are evaluated once
+        per stage; both must give the same tau_d.
         """
-        if disturbance is None:
-            self.hydro.disturbance = _no_disturbance
-        elif callable(disturbance):
-            self.hydro.disturbance = disturbance
+        if disturbance is None or callable(disturbance):
+            self.hydro.set_disturbance(disturbance)
         else:
             const = tuple(float(x) for x in disturbance)
             if len(const) != 3:
                 raise ValueError("disturbance must be (tau_d1, tau_d2, tau_d3)")
-            self.hydro.disturbance = lambda t, u, v, r: const
+            self.hydro.set_disturbance(lambda t, u, v, r: const)
 
     # --- state ---------------------------------------------------------------------------
     def reset(
@@ -304,13 +363,23 @@ class Plant:
     @property
     def state(self) -> PlantState:
         """(x, y, psi, u, v, r): eq. (1)'s pose and body-frame velocities."""
-        x, y, psi = self.data.qpos.tolist()
-        xd, yd, r = self.data.qvel.tolist()
+        x, y, psi = self._qpos.tolist()
+        xd, yd, r = self._qvel.tolist()
         c, s = math.cos(psi), math.sin(psi)
-        return PlantState(x, y, psi, c * xd + s * yd, -s * xd + c * yd, r)
+        # PlantState(...) without NamedTuple.__new__'s Python frame: read once per step
+        return _new_state(PlantState, (x, y, psi, c * xd + s * yd, -s * xd + c * yd, r))
 
     def set_input(self, tau_u: float, tau_r: float) -> None:
-        """Surge force (N) and yaw moment (N m), held constant over each following step."""
+        """Surge force (N) and yaw moment (N m), held constant over each following step.
+
+        Raises ValueError for a non-finite input or one beyond +-1e9: MuJoCo 4.0's
+        ``mj_fwdActuation`` does not return on such a control (it hangs inside the callback).
+        """
+        if not (abs(tau_u) < MAX_INPUT and abs(tau_r) < MAX_INPUT):  # also catches NaN
+            raise ValueError(
+                f"plant input must be finite and within +-{MAX_INPUT:g}, got "
+                f"tau_u = {tau_u!r}, tau_r = {tau_r!r}"
+            )
         ctrl = self._ctrl
         ctrl[0] = tau_u
         ctrl[1] = tau_r
@@ -318,7 +387,7 @@ class Plant:
     # --- stepping ------------------------------------------------------------------------
     def __enter__(self) -> Plant:
         if self._depth == 0:
-            callbacks.register(self.data, self.hydro.handler)
+            callbacks.register(self.data, self.hydro.handler, guarded=True)
         self._depth += 1
         return self
 
@@ -332,7 +401,7 @@ class Plant:
         """Advance n timesteps. On any error the callback is removed before re-raising."""
         temporary = self._depth == 0
         if temporary:
-            callbacks.register(self.data, self.hydro.handler)
+            callbacks.register(self.data, self.hydro.handler, guarded=True)
         else:
             callbacks.ensure_installed()
         try:

@@ -23,6 +23,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 from auv_mj.params import REMUS100, VehicleParams
@@ -68,6 +69,11 @@ class CTParams:
         """(tau_u,max N, tau_r,max N m)."""
         return self.tau_u_max, self.tau_r_max
 
+    @cached_property
+    def masses(self) -> Vec2:
+        """(m11 kg, m33 kg m^2) of ``vehicle``, looked up once (they are used every step)."""
+        return self.vehicle.m11, self.vehicle.m33
+
     def replace(self, **changes: object) -> CTParams:
         return dataclasses.replace(self, **changes)
 
@@ -89,6 +95,9 @@ class CTState(NamedTuple):
     xi_y: float = 0.0
     tau_cu: float = 0.0
     tau_cr: float = 0.0
+
+
+_new = tuple.__new__  # a NamedTuple from a tuple, without NamedTuple.__new__'s Python frame
 
 
 def initial_state(params: CTParams | None = None) -> CTState:
@@ -125,42 +134,49 @@ def _evaluate(
     state: CTState,
     params: CTParams,
     delta: Vec2 | None,
-) -> tuple[CTState, Vec2, CTInfo]:
-    p = params.vehicle
+) -> tuple[tuple[float, float, float, float], Vec2, CTInfo]:
+    """(rate (xi_x', xi_y', tau_cu', tau_cr'), applied input, info): the one evaluation of
+    eqs. (15), (18), (26) that :func:`derivative` and :func:`step` share. Plain floats and
+    tuple unpacking: it runs once per physics step."""
     ell, K1, K2 = params.l, params.K1, params.K2
-    tr_ = transform(meas, ell, p)  # eqs. (6), (7), (9), (11)-(13)
-    c, s = tr_.cos_psi, tr_.sin_psi
-    e2x, e2y = tr_.x_r - ref.x, tr_.y_r - ref.y
-    e2dx, e2dy = tr_.xr_dot - ref.x_dot, tr_.yr_dot - ref.y_dot
+    m11, m33 = params.masses
+    x_r, y_r, xr_dot, yr_dot, phi_x, phi_y, c, s = transform(meas, ell, params.vehicle)
+    x_d, y_d, xd_dot, yd_dot, xd_ddot, yd_ddot, _, _ = ref
+    xi_x, xi_y, tau_cu, tau_cr = state
+    e2x, e2y = x_r - x_d, y_r - y_d
+    e2dx, e2dy = xr_dot - xd_dot, yr_dot - yd_dot
     Sx, Sy = e2dx + K2 * e2x, e2dy + K2 * e2y  # eq. (18)
 
     tau_u, tau_r = output(state, params)  # eq. (26), second line
-    a, b = tau_u / p.m11, ell * tau_r / p.m33
+    a, b = tau_u / m11, ell * tau_r / m33
     gsx, gsy = a * c - b * s, a * s + b * c  # g(psi) sigma(tau_c), eq. (14)
 
-    dhx = state.xi_x + K1 * tr_.xr_dot  # eq. (15)
-    dhy = state.xi_y + K1 * tr_.yr_dot
-    xi_dx = -K1 * (tr_.phi_x + gsx + dhx)  # eq. (15)
-    xi_dy = -K1 * (tr_.phi_y + gsy + dhy)
+    dhx = xi_x + K1 * xr_dot  # eq. (15)
+    dhy = xi_y + K1 * yr_dot
+    xi_dx = -K1 * (phi_x + gsx + dhx)  # eq. (15)
+    xi_dy = -K1 * (phi_y + gsy + dhy)
 
     dx, dy = (dhx, dhy) if delta is None else delta  # eq. (26) uses Delta_hat, (21) Delta
-    wx = params.K3 * Sx + tr_.phi_x + dx + gsx - ref.x_ddot + K2 * e2dx  # eq. (21)/(26)
-    wy = params.K3 * Sy + tr_.phi_y + dy + gsy - ref.y_ddot + K2 * e2dy
+    wx = params.K3 * Sx + phi_x + dx + gsx - xd_ddot + K2 * e2dx  # eq. (21)/(26)
+    wy = params.K3 * Sy + phi_y + dy + gsy - yd_ddot + K2 * e2dy
     inv_mu = 1.0 / params.mu
-    tcu_d = -inv_mu * (wx * c + wy * s) / p.m11  # -g^T w / mu
-    tcr_d = -inv_mu * ell * (-wx * s + wy * c) / p.m33
+    tcu_d = -inv_mu * (wx * c + wy * s) / m11  # -g^T w / mu
+    tcr_d = -inv_mu * ell * (-wx * s + wy * c) / m33
 
-    info = CTInfo(
-        (state.tau_cu, state.tau_cr),
-        (tau_u, tau_r),
-        (dhx, dhy),
-        (Sx, Sy),
-        (e2x, e2y),
-        (e2dx, e2dy),
-        (tr_.x_r, tr_.y_r),
-        (tr_.xr_dot, tr_.yr_dot),
+    info = _new(
+        CTInfo,
+        (
+            (tau_cu, tau_cr),
+            (tau_u, tau_r),
+            (dhx, dhy),
+            (Sx, Sy),
+            (e2x, e2y),
+            (e2dx, e2dy),
+            (x_r, y_r),
+            (xr_dot, yr_dot),
+        ),
     )
-    return CTState(xi_dx, xi_dy, tcu_d, tcr_d), (tau_u, tau_r), info
+    return (xi_dx, xi_dy, tcu_d, tcr_d), (tau_u, tau_r), info
 
 
 def derivative(
@@ -177,7 +193,7 @@ def derivative(
     eq. (21) with the true Delta (the observer still runs and its rate is still returned).
     """
     rate, _, _ = _evaluate(meas, ref, state, params, delta)
-    return rate
+    return CTState(*rate)
 
 
 def step(
@@ -195,13 +211,9 @@ def step(
     """
     if not dt > 0.0:
         raise ValueError(f"dt must be > 0, got {dt!r}")
-    rate, command, info = _evaluate(meas, ref, state, params, None)
-    new_state = CTState(
-        state.xi_x + dt * rate.xi_x,
-        state.xi_y + dt * rate.xi_y,
-        state.tau_cu + dt * rate.tau_cu,
-        state.tau_cr + dt * rate.tau_cr,
-    )
+    (rx, ry, ru, rr), command, info = _evaluate(meas, ref, state, params, None)
+    xi_x, xi_y, tau_cu, tau_cr = state
+    new_state = _new(CTState, (xi_x + dt * rx, xi_y + dt * ry, tau_cu + dt * ru, tau_cr + dt * rr))
     return command, new_state, info
 
 

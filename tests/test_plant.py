@@ -409,3 +409,13 @@ def test_params_reject_non_physical_values():
         VehicleParams(m=-1.0)
     with pytest.raises(ValueError, match="m22"):
         VehicleParams(Y_vdot=40.0)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 1e13])
+def test_inputs_mujoco_cannot_handle_are_refused(bad):
+    # MuJoCo 4.0 hangs in mj_fwdActuation on such a control; the plant refuses it first.
+    plant = Plant.load()
+    with pytest.raises(ValueError, match="plant input must be finite"):
+        plant.set_input(bad, 0.0)
+    with pytest.raises(ValueError, match="plant input must be finite"):
+        plant.set_input(0.0, bad)

@@ -1,0 +1,1046 @@
+"""auv-mj's speed beside the physics floor and its peers (issue 5), measured in one run.
+
+    python bench/run.py [--write] [--reps N] [--quick] [--doc PATH]
+
+Every row of the table is timed in this one process, the rows interleaved repetition by
+repetition (so a burst of load elsewhere on the machine hits every row alike), and reported as
+the median and the min-max over the repetitions; ratios are taken within each repetition and
+their median reported. The accuracy-versus-cost study runs Case 1 at several timesteps with
+both integrators against a converged continuous-time reference. ``--write`` writes the table,
+the study and the plot into ``docs/performance.md`` and ``docs/figures/accuracy_vs_cost.png``
+(or beside ``--doc``). ``--quick`` runs a 20 s Case 1 with one repetition and a small study,
+to check that the script works (its numbers mean little). No test depends on these timings.
+
+Rows (Case 1: 628.3 s simulated in 62,832 steps of 10 ms):
+
+- floor: bare ``mj_step`` on the same model, no callback, RK4 (the default) and Euler;
+- floor + empty callback: the same with a do-nothing Python ``mjcb_control``, the cost of
+  MuJoCo's Python callback itself (called once per stage, four times per RK4 step);
+- plant: the hydrodynamics callback, constant input, no controller; without and with the
+  eq. (40) disturbance (its noise latched every step, as the runner does);
+- closed loop: ``auv_mj.simulation.run`` with no sink (CT controller, state, trajectory,
+  per-step metrics, 20 Hz logging into memory);
+- full run: ``auv_mj.cli.main(["run", "case1", ...])`` in-process: outputs, figures and the
+  Rerun recording included; startup (a fresh interpreter importing what ``auv-mj run`` loads)
+  is timed separately in a subprocess;
+- reference: the same closed loop as one continuous-time ODE integrated by SciPy
+  (``auv_mj.reference.closed_loop_ct``) at its cheapest tolerance, which is still far more
+  accurate than the default MuJoCo run (the study shows by how much);
+- the closed loop and the reference again with the noise off, where SciPy need not restart
+  at every noise sample.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import gc
+import io
+import math
+import os
+import platform
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import matplotlib.ticker
+import mujoco
+import numpy as np
+import scipy
+
+from auv_mj import callbacks, cli
+from auv_mj.disturbances import Disturbance
+from auv_mj.plant import Plant
+from auv_mj.reference import closed_loop_ct
+from auv_mj.scenario import Scenario, load_table, resolve
+from auv_mj.simulation import run
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "performance.md"
+FIGURE_NAME = "accuracy_vs_cost.png"
+
+# Targets of issue 5, as ratios measured in one run.
+PLANT_TARGET = 2.5  # plant step / floor step
+FULL_TARGET = 4.0  # full run / floor time for the same steps
+RTF_TARGET = 300.0  # full run real-time factor
+REF_TARGET = 5.0  # reference time / full run time
+
+SCIPY_TOL = 1e-3  # the reference's tolerance in the table: its cheapest (see the study)
+CONVERGED_TOL = 1e-10  # the study's converged run
+STUDY_LOG = 0.1  # s: log interval of every study run (a multiple of every dt studied)
+# (integrator, timestep s): every dt divides the noise sample time 0.1 s, so the held noise
+# is the same sequence at every dt and the study compares discretisation alone.
+STUDY = [("rk4", dt) for dt in (0.0025, 0.005, 0.01, 0.02)] + [
+    ("euler", dt) for dt in (0.002, 0.0025, 0.004, 0.005, 0.01, 0.02)
+]
+QUICK_STUDY = [("rk4", 0.01), ("rk4", 0.02), ("euler", 0.01)]
+# The fast-mode map runs with the noise off (the held noise puts broadband content into tau_r
+# that hides the mode) and logs every step.
+MODE_DTS = (0.004, 0.005, 0.0055, 0.006, 0.008, 0.01, 0.02)
+MODE_MAP = [(integrator, dt) for integrator in ("rk4", "euler") for dt in MODE_DTS]
+QUICK_MODE_MAP = [("rk4", 0.005), ("rk4", 0.01)]
+MODE_BAND = (5.0, 15.0)  # rad/s: where the closed loop's lightly damped 9.3 rad/s mode lies
+MODE_SUSTAINED = 0.01  # N m: tau_r amplitude in that band, last 100 s; calm runs stay < 1e-4
+
+
+def case1(*overrides: tuple[str, object]) -> Scenario:
+    return resolve(load_table("case1")[0], list(overrides))
+
+
+# --- the rows ---------------------------------------------------------------------------------
+
+
+def _bare_loop(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> float:
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(model, data)
+    return time.perf_counter() - t0
+
+
+def time_floor(sc: Scenario, n: int, integrator: str, empty_callback: bool = False) -> float:
+    """Bare mj_step on the REMUS model, Case 1's start, n steps; optionally with a do-nothing
+    Python control callback installed (guarded like the plant's, so it costs the same call)."""
+    plant = Plant.load(timestep=sc.timestep, integrator=integrator)
+    plant.reset(sc.table["initial"]["pose"], sc.table["initial"]["velocity"])
+    model, data = plant.model, plant.data
+    if callbacks.installed() or mujoco.get_mjcb_control() is not None:
+        raise RuntimeError("a control callback is installed: the floor would not be bare")
+    if not empty_callback:
+        return _bare_loop(model, data, n)
+
+    def empty(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        if d is not data:
+            return
+
+    mujoco.set_mjcb_control(empty)
+    try:
+        return _bare_loop(model, data, n)
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def time_plant(sc: Scenario, n: int, disturbed: bool) -> float:
+    """The plant alone under a constant input (10 N, 0.5 N m), optionally with eq. (40)."""
+    plant = Plant.load(sc.vehicle, timestep=sc.timestep, integrator=sc.integrator)
+    plant.reset(sc.table["initial"]["pose"], sc.table["initial"]["velocity"])
+    plant.set_input(10.0, 0.5)
+    model, data, step, dt = plant.model, plant.data, mujoco.mj_step, sc.timestep
+    if not disturbed:
+        with plant:
+            return _bare_loop(model, data, n)
+    disturbance = Disturbance(sc.disturbance, plant.params, n * dt)
+    plant.set_disturbance(disturbance)
+    hold = disturbance.hold
+    with plant:
+        t0 = time.perf_counter()
+        for k in range(n):
+            hold(k * dt)
+            step(model, data)
+        return time.perf_counter() - t0
+
+
+def time_closed_loop(sc: Scenario) -> float:
+    t0 = time.perf_counter()
+    result = run(sc)
+    wall = time.perf_counter() - t0
+    if result.status != "ok":
+        raise RuntimeError(f"closed loop: {result.status} {result.message}")
+    return wall
+
+
+def time_full_run(args: list[str]) -> float:
+    with tempfile.TemporaryDirectory(prefix="auv_mj_bench_") as tmp:
+        argv = ["run", "case1", "--out", str(Path(tmp) / "out"), "--quiet", *args]
+        out = io.StringIO()
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(out):
+            status = cli.main(argv)
+        wall = time.perf_counter() - t0
+    if status != 0:
+        raise RuntimeError(f"auv-mj {' '.join(argv)} exited {status}: {out.getvalue()}")
+    return wall
+
+
+STARTUP_CODE = (
+    "import auv_mj.cli, auv_mj.scenario, auv_mj.simulation, auv_mj.outputs, "
+    "viz.figures, viz.recording"
+)
+
+
+def time_startup() -> float:
+    """A fresh interpreter importing every module ``auv-mj run`` loads (wall, s)."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", STARTUP_CODE], check=True, cwd=ROOT)
+    return time.perf_counter() - t0
+
+
+def log_times(sc: Scenario, interval: float) -> np.ndarray:
+    n = round(sc.t_end / sc.timestep)
+    every = round(interval / sc.timestep)
+    return np.arange(0, n, every) * sc.timestep
+
+
+def time_reference(sc: Scenario, tol: float, keep: dict | None = None) -> float:
+    t_eval = log_times(sc, sc.table["simulation"]["log_interval"])
+    t0 = time.perf_counter()
+    states = closed_loop_ct(sc, t_eval, rtol=tol, atol=tol)
+    wall = time.perf_counter() - t0
+    if keep is not None:
+        keep.setdefault("t", t_eval)
+        keep.setdefault("states", states)
+    return wall
+
+
+def outputs_breakdown(sc: Scenario) -> dict[str, float]:
+    """Wall time of each output of a full run, once, on one closed-loop result (s): what the
+    full-run row spends beyond the closed loop. Blocks of the runner's size, as it streams."""
+    from auv_mj import outputs, simulation
+    from viz.figures import run_figures
+    from viz.recording import RunRecorder
+
+    result = run(sc)
+    names = simulation.columns_for(sc.kind)
+    rows = result.columns["t"].size
+    blocks = [
+        {k: result.columns[k][i : i + simulation.BLOCK_ROWS] for k in names}
+        for i in range(0, rows, simulation.BLOCK_ROWS)
+    ]
+    info = cli.run_info(sc)
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="auv_mj_bench_") as tmp:
+        folder = Path(tmp)
+        t0 = time.perf_counter()
+        csv = outputs.CsvStream(folder / "timeseries.csv", names)
+        for block in blocks:
+            csv(block)
+        csv.close()
+        out["CSV (timeseries.csv)"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        values = outputs.metrics(result)
+        outputs.write_metrics(folder / "metrics.json", values)
+        out["metrics.json"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_figures(result.columns, info, folder / "figures")
+        out["figures (5 PNG, matplotlib)"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        recorder = RunRecorder(folder / "recording.rrd", info)
+        recorder.set_scenario(sc.to_toml())
+        for block in blocks:
+            recorder.log_block(block)
+        recorder.finish(values, status=result.status)
+        out["recording.rrd (Rerun)"] = time.perf_counter() - t0
+    return out
+
+
+def settle() -> None:
+    """Let the previous row's leftovers finish (garbage, a recorder's background flush, a
+    subprocess's exit) before the next row is timed."""
+    gc.collect()
+    time.sleep(0.2)
+
+
+@dataclass
+class Row:
+    key: str
+    label: str
+    measure: Callable[[], float]
+    steps: int | None  # None: not a stepping row (startup)
+    walls: list[float] = field(default_factory=list)
+    ratios: list[float] = field(default_factory=list)  # to the RK4 floor of the same rep
+
+    @property
+    def wall(self) -> float:
+        return statistics.median(self.walls)
+
+    @property
+    def ratio(self) -> float:
+        return statistics.median(self.ratios) if self.ratios else math.nan
+
+    def us_per_step(self, wall: float) -> float:
+        return wall / self.steps * 1e6 if self.steps else math.nan
+
+
+def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]:
+    n = round(sc.t_end / sc.timestep)
+    no_noise = resolve(sc.table, [("disturbance.noise", False)])
+    full_args = ["--set", f"t_end={sc.t_end!r}"] if quick else []
+    rows = [
+        Row("floor", "floor: bare `mj_step`, RK4", lambda: time_floor(sc, n, "rk4"), n),
+        Row("floor_euler", "floor: bare `mj_step`, Euler", lambda: time_floor(sc, n, "euler"), n),
+        Row(
+            "empty_cb",
+            "floor + empty Python callback, RK4",
+            lambda: time_floor(sc, n, "rk4", empty_callback=True),
+            n,
+        ),
+        Row("plant", "plant: hydrodynamics callback", lambda: time_plant(sc, n, False), n),
+        Row("plant_d", "plant + eq. (40) disturbance", lambda: time_plant(sc, n, True), n),
+        Row("closed", "closed loop: `simulation.run`, no sink", lambda: time_closed_loop(sc), n),
+        Row("full", "full run: `auv-mj run case1` in-process", lambda: time_full_run(full_args), n),
+        Row(
+            "reference",
+            f"reference: SciPy `closed_loop_ct`, rtol = atol = {SCIPY_TOL:g}",
+            lambda: time_reference(sc, SCIPY_TOL, refs.setdefault("noise", {})),
+            n,
+        ),
+        Row(
+            "closed_quiet",
+            "closed loop, noise off",
+            lambda: time_closed_loop(no_noise),
+            n,
+        ),
+        Row(
+            "reference_quiet",
+            f"reference, noise off, rtol = atol = {SCIPY_TOL:g}",
+            lambda: time_reference(no_noise, SCIPY_TOL, refs.setdefault("quiet", {})),
+            n,
+        ),
+        Row("startup", "startup: fresh interpreter + imports", time_startup, None),
+    ]
+    # warm-up: first figure, first recording, first SciPy call, lazily imported modules
+    time_full_run(["--set", "t_end=1.0"])
+    time_reference(resolve(sc.table, [("t_end", 1.0)]), SCIPY_TOL)
+    order = random.Random(5)
+    for rep in range(reps):
+        walls: dict[str, float] = {}
+        shuffled = rows[:]
+        order.shuffle(shuffled)  # a fresh order every repetition, the floor included
+        for row in shuffled:
+            settle()
+            walls[row.key] = row.measure()
+            row.walls.append(walls[row.key])
+        for row in rows:
+            if row.steps:
+                row.ratios.append(walls[row.key] / walls["floor"])
+        print(f"  rep {rep + 1}/{reps}: " + ", ".join(f"{k} {w:.2f}s" for k, w in walls.items()))
+    return rows
+
+
+# --- accuracy versus cost -----------------------------------------------------------------------
+
+
+def mode_amplitude(t: np.ndarray, y: np.ndarray, window: float = 100.0) -> float:
+    """Largest amplitude of ``y`` (cubic trend removed, Hann window) in MODE_BAND over the last
+    ``window`` s: the sustained part of the closed loop's lightly damped fast mode."""
+    last = t >= t[-1] - window
+    tt, yy = t[last], y[last]
+    yy = yy - np.polyval(np.polyfit(tt, yy, 3), tt)
+    spectrum = np.abs(np.fft.rfft(yy * np.hanning(yy.size))) * 4.0 / yy.size
+    omega = 2.0 * np.pi * np.fft.rfftfreq(yy.size, tt[1] - tt[0])
+    band = (omega > MODE_BAND[0]) & (omega < MODE_BAND[1])
+    return float(np.max(spectrum[band])) if band.any() else math.nan
+
+
+@dataclass
+class Point:
+    integrator: str
+    dt: float
+    steps: int
+    cpu: float  # s, process CPU time of the run (single-threaded: wall time on an idle machine)
+    rms: float  # m, RMS position error against the converged run
+    tv_r: float  # N m/s, total variation of tau_r per second (every step)
+    wall: float = math.nan  # s, the cost compared: steps x the integrator's median us/step
+
+
+def model_costs(points: list[Point]) -> None:
+    """Set each point's cost to steps x the median CPU us/step of its integrator's runs.
+
+    The cost of a step does not depend on dt (it is the same callback, controller and loop),
+    while single-run timings on a shared machine scatter by tens of percent; the median per
+    integrator removes that scatter from the comparison (the measured times stay in the table).
+    """
+    for integrator in {p.integrator for p in points}:
+        mine = [p for p in points if p.integrator == integrator]
+        per_step = statistics.median(p.cpu / p.steps for p in mine)
+        for p in mine:
+            p.wall = p.steps * per_step
+
+
+def study(sc: Scenario, grid, converged: np.ndarray, t_grid: np.ndarray) -> list[Point]:
+    points = []
+    for integrator, dt in grid:
+        s = resolve(
+            sc.table,
+            [
+                ("simulation.timestep", dt),
+                ("simulation.integrator", integrator),
+                ("simulation.log_interval", STUDY_LOG),
+            ],
+        )
+        t0 = time.process_time()  # CPU time: a busy machine disturbs it less than wall time
+        result = run(s)
+        cpu = time.process_time() - t0
+        c = result.columns
+        if result.status != "ok" or c["t"].size != t_grid.size:
+            raise RuntimeError(f"study run {integrator} {dt}: {result.status} {result.message}")
+        err = np.hypot(c["x"] - converged[:, 0], c["y"] - converged[:, 1])
+        points.append(
+            Point(
+                integrator,
+                dt,
+                result.steps,
+                cpu,
+                float(np.sqrt(np.mean(err**2))),
+                result.total_variation[1] / result.sim_time,
+            )
+        )
+        p = points[-1]
+        print(
+            f"  {integrator:5s} dt {dt * 1e3:5.2f} ms: {p.cpu:6.2f} s, RMS {p.rms:.3g} m, "
+            f"TV(tau_r) {p.tv_r:.3g} N m/s"
+        )
+    return points
+
+
+@dataclass
+class ModePoint:
+    integrator: str
+    dt: float
+    mode: float  # N m, tau_r amplitude in MODE_BAND over the last 100 s (noise off)
+    tv_r: float  # N m/s
+
+
+def mode_map(sc: Scenario, grid) -> list[ModePoint]:
+    """Case 1 with the noise off at each (integrator, dt): is the fast mode calm or cycling?"""
+    points = []
+    for integrator, dt in grid:
+        s = resolve(
+            sc.table,
+            [
+                ("disturbance.noise", False),
+                ("simulation.timestep", dt),
+                ("simulation.integrator", integrator),
+                ("simulation.log_interval", dt),
+            ],
+        )
+        result = run(s)
+        if result.status != "ok":
+            raise RuntimeError(f"mode map {integrator} {dt}: {result.status} {result.message}")
+        c = result.columns
+        points.append(
+            ModePoint(
+                integrator,
+                dt,
+                mode_amplitude(c["t"], c["tau_r"]),
+                result.total_variation[1] / result.sim_time,
+            )
+        )
+        p = points[-1]
+        print(f"  {integrator:5s} dt {dt * 1e3:5.2f} ms: mode {p.mode:.3g} N m, TV {p.tv_r:.3g}")
+    return points
+
+
+def rms_against(states: np.ndarray, t: np.ndarray, converged: np.ndarray, t_grid) -> float:
+    """RMS position error of a reference solution on its own grid, at the study's grid."""
+    idx = np.searchsorted(t, t_grid)
+    ok = (idx < t.size) & (t[np.minimum(idx, t.size - 1)] == t_grid)
+    err = np.hypot(states[idx[ok], 0] - converged[ok, 0], states[idx[ok], 1] - converged[ok, 1])
+    return float(np.sqrt(np.mean(err**2)))
+
+
+def dominating(points: list[Point], default: Point) -> list[Point]:
+    """Points strictly better than ``default``: less error in less wall time."""
+    return [p for p in points if p.rms < default.rms and p.wall < default.wall]
+
+
+def onset(points: list[ModePoint], integrator: str) -> tuple[float | None, float | None]:
+    """(largest dt without, smallest dt with) a sustained fast-mode oscillation."""
+    pts = sorted((p for p in points if p.integrator == integrator), key=lambda p: p.dt)
+    calm = [p.dt for p in pts if p.mode < MODE_SUSTAINED]
+    cycling = [p.dt for p in pts if p.mode >= MODE_SUSTAINED]
+    first = min(cycling) if cycling else None
+    last_calm = max((d for d in calm if first is None or d < first), default=None)
+    return last_calm, first
+
+
+def plot(
+    points: list[Point],
+    modes: list[ModePoint],
+    refs: list[tuple[str, float, float]],
+    default: Point,
+    path: Path,
+) -> None:
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.0, 4.4), constrained_layout=True)
+    styles = {"rk4": ("tab:blue", "o", "MuJoCo RK4"), "euler": ("tab:orange", "s", "MuJoCo Euler")}
+    for integrator, (color, marker, label) in styles.items():
+        pts = sorted((p for p in points if p.integrator == integrator), key=lambda p: p.dt)
+        if not pts:
+            continue
+        walls, errs = [p.wall for p in pts], [p.rms for p in pts]
+        ax.plot(walls, errs, marker=marker, color=color, label=label)
+        for p in pts:
+            ax.annotate(
+                f"{p.dt * 1e3:g} ms",
+                (p.wall, p.rms),
+                textcoords="offset points",
+                xytext=(4, -10 if integrator == "euler" else 5),
+                fontsize=7,
+                color=color,
+            )
+        mpts = sorted((p for p in modes if p.integrator == integrator), key=lambda p: p.dt)
+        bx.plot([p.dt * 1e3 for p in mpts], [p.mode for p in mpts], marker=marker, color=color,
+                label=label)  # fmt: skip
+    for label, wall, rms in refs:
+        ax.plot([wall], [rms], marker="*", markersize=11, linestyle="none", color="tab:green",
+                label=label)  # fmt: skip
+    ax.plot([default.wall], [default.rms], marker="o", markersize=14, fillstyle="none",
+            color="black", linestyle="none", label="default (RK4, 10 ms)")  # fmt: skip
+    ax.axhline(0.01, color="grey", linestyle=":", linewidth=1)
+    ax.text(0.01, 0.0105, "1 cm", color="grey", fontsize=7, va="bottom",
+            transform=ax.get_yaxis_transform())  # fmt: skip
+    ax.set(xscale="log", yscale="log", xlabel="CPU time of a Case 1 run (s, see text)",
+           ylabel="RMS position error vs converged (m)",
+           title="Case 1: accuracy against cost")  # fmt: skip
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    lo, hi = ax.get_xlim()
+    ax.set_xticks([x for x in (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20) if lo <= x <= hi])
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
+    bx.axhline(MODE_SUSTAINED, color="grey", linestyle=":", linewidth=1)
+    bx.axvline(default.dt * 1e3, color="black", linestyle="--", linewidth=1)
+    bx.set(yscale="log", xlabel="timestep (ms)",
+           ylabel=r"$\tau_r$ amplitude at 5-15 rad/s, last 100 s (N m)",
+           title="the 9.3 rad/s mode of the sampled loop (noise off)")  # fmt: skip
+    bx.grid(True, which="both", alpha=0.3)
+    bx.legend(fontsize=7)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# --- the report ---------------------------------------------------------------------------------
+
+
+def _fmt_spread(values: list[float], scale: float = 1.0, fmt: str = "{:.2f}") -> str:
+    lo, hi = min(values) * scale, max(values) * scale
+    return f"{fmt.format(lo)}-{fmt.format(hi)}"
+
+
+def table_markdown(rows: list[Row], sim_time: float, errors: dict[str, float]) -> str:
+    head = (
+        "| row | wall (s), median | min-max (s) | us/step | real-time factor | x floor | "
+        "RMS error vs converged |\n|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for row in rows:
+        w = row.wall
+        us = row.us_per_step(w)
+        err = errors.get(row.key)
+        per_step = f"{us:.1f} | {sim_time / w:.0f}x | {row.ratio:.2f} | "
+        lines.append(
+            f"| {row.label} | {w:.3f} | {_fmt_spread(row.walls, fmt='{:.3f}')} | "
+            + (per_step if row.steps else "- | - | - | ")
+            + (f"{err:.2g} m |" if err is not None else "- |")
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def study_markdown(points: list[Point]) -> str:
+    head = (
+        "| integrator | dt (ms) | steps | CPU time, measured (s) | us/step | cost compared (s) "
+        "| RMS error (m) | TV(tau_r) (N m/s) |\n|---|---|---|---|---|---|---|---|\n"
+    )
+    body = "\n".join(
+        f"| {p.integrator} | {p.dt * 1e3:g} | {p.steps} | {p.cpu:.2f} | "
+        f"{p.cpu / p.steps * 1e6:.1f} | {p.wall:.2f} | {p.rms:.2g} | {p.tv_r:.3g} |"
+        for p in sorted(points, key=lambda p: (p.integrator != "rk4", p.dt))
+    )
+    return head + body + "\n"
+
+
+def modes_markdown(modes: list[ModePoint]) -> str:
+    dts = sorted({p.dt for p in modes})
+    head = "| integrator | " + " | ".join(f"{dt * 1e3:g} ms" for dt in dts) + " |\n"
+    head += "|---|" + "---|" * len(dts) + "\n"
+    lines = []
+    for integrator in ("rk4", "euler"):
+        by_dt = {p.dt: p.mode for p in modes if p.integrator == integrator}
+        if by_dt:
+            cells = [f"{by_dt[dt]:.1g}" if dt in by_dt else "-" for dt in dts]
+            lines.append(f"| {integrator} | " + " | ".join(cells) + " |")
+    return head + "\n".join(lines) + "\n"
+
+
+# What issue 5 changed, per RK4 step, measured with bench/ab.py (process CPU time, minimum over
+# 3 x 5 repetitions, the two trees' processes alternated) on this machine: before = commit
+# 3ae3900, after = this tree (the floor measured 4.9 us/step in both).
+OPTIMISED = [
+    (
+        "plant (hydrodynamics callback)",
+        "17.0",
+        "15.5",
+        "a single registered plant's handler is installed directly as `mjcb_control` (it "
+        "checks the `MjData` itself), so no dispatcher call and dictionary look-up per stage; "
+        "no disturbance call at all when there is none (`auv_mj/callbacks.py`, `plant.py`)",
+    ),
+    (
+        "plant + eq. (40)",
+        "23.0",
+        "17.5",
+        "the plant hands eq. (40) the f_u, f_v, f_r of eq. (3) that its own solve computes "
+        "(`Disturbance.of_f`), so the hydrodynamic force is evaluated once per stage, not "
+        "twice; eq. (40)'s coefficients bound as plain floats (`disturbances.py`, `plant.py`)",
+    ),
+    (
+        "closed loop",
+        "32.8",
+        "25.5",
+        "the above, and `controllers.ct.step` from 4.8 to 3.7 us (tuple unpacking instead of "
+        "attribute access, masses looked up once, no intermediate NamedTuples); "
+        "`Plant.state` and `controllers.transform.transform` built without NamedTuple's "
+        "Python-level constructor",
+    ),
+]
+
+
+def optimised_markdown() -> str:
+    head = "| path | before (us/step) | after (us/step) | what changed |\n|---|---|---|---|\n"
+    return head + "\n".join(f"| {a} | {b} | {c} | {d} |" for a, b, c, d in OPTIMISED) + "\n"
+
+
+def verdict(ok: bool) -> str:
+    return "**met**" if ok else "**missed**"
+
+
+def report(
+    rows: list[Row],
+    points: list[Point],
+    modes: list[ModePoint],
+    errors: dict[str, float],
+    breakdown: dict[str, float],
+    sim_time: float,
+    meta: dict,
+    figure: str,
+) -> str:
+    r = {row.key: row for row in rows}
+    floor, plant, plant_d, full = r["floor"], r["plant"], r["plant_d"], r["full"]
+    empty = r["empty_cb"]
+    rtf_full = sim_time / full.wall
+    ref_over_full = statistics.median(
+        a / b for a, b in zip(r["reference"].walls, full.walls, strict=True)
+    )
+    ref_over_closed = statistics.median(
+        a / b for a, b in zip(r["reference"].walls, r["closed"].walls, strict=True)
+    )
+    quiet_ratio = statistics.median(
+        a / b for a, b in zip(r["reference_quiet"].walls, r["closed_quiet"].walls, strict=True)
+    )
+    default = next(p for p in points if p.integrator == "rk4" and p.dt == 0.01)
+    better = dominating(points, default)
+
+    def diff_us(a: Row, b: Row, scale: float = 1.0) -> float:
+        """Median over repetitions of (a - scale b), per step in us: a difference taken
+        within each repetition, which load drifting between repetitions does not bias."""
+        return statistics.median(
+            (x - scale * y) / a.steps * 1e6 for x, y in zip(a.walls, b.walls, strict=True)
+        )
+
+    cb_us = diff_us(empty, floor) / 4
+    body_us = diff_us(plant, empty) / 4
+    budget_us = -diff_us(empty, floor, PLANT_TARGET) / 4
+    cut = 1.0 - budget_us / body_us if body_us > 0 else math.nan
+    if budget_us > 1.3:
+        budget_text = (
+            "The three pieces just named take about 1.3 us of that on their own (single calls "
+            "and plain reads and writes, nothing left to remove), leaving "
+            f"{budget_us - 1.3:.1f} us for the solve's ~30 float operations, which take about "
+            "1 us in CPython."
+        )
+    else:
+        budget_text = (
+            "That is less than the three pieces just named take on their own (about 1.3 us: "
+            "single calls and plain reads and writes, nothing left to remove), before the "
+            "solve's ~30 float operations (about 1 us in CPython)."
+        )
+    closed_us = r["closed"].us_per_step(r["closed"].wall)
+    loop_us = diff_us(r["closed"], plant_d)
+    full_extra = diff_us(full, r["closed"]) * full.steps / 1e6
+    calm_rk4, cyc_rk4 = onset(modes, "rk4")
+    calm_eu, cyc_eu = onset(modes, "euler")
+    calm_limit = {"rk4": calm_rk4, "euler": calm_eu}
+
+    def calm(p: Point) -> bool:
+        limit = calm_limit[p.integrator]
+        return limit is not None and p.dt <= limit + 1e-12
+
+    restarts = round(sim_time / 0.1)
+    breakdown_text = ", ".join(f"{name} {wall:.2f} s" for name, wall in breakdown.items())
+
+    def ms(x):
+        return "none studied" if x is None else f"{x * 1e3:g} ms"
+
+    default_state = "cycling" if not calm(default) else "calm"
+    default_mode = next((m.mode for m in modes if m.integrator == "rk4" and m.dt == 0.01), None)
+    cycle_text = (
+        f": it already carries the sustained oscillation ({default_mode:.2g} N m of tau_r in "
+        "the mode's band), well before 20 ms. It hardly moves the position (it lives in the "
+        "yaw moment and yaw rate), which is why the RMS curve barely shows it, while the "
+        "input's total variation (table above) grows with it."
+        if default_state == "cycling" and default_mode is not None
+        else "."
+    )
+    if better:
+        cheapest = min(better, key=lambda p: p.wall)
+        better_text = (
+            "The default is **not** on the good end of the curve. Strictly better (less error "
+            "at less cost): "
+            + ", ".join(
+                f"{p.integrator} at {p.dt * 1e3:g} ms ({p.rms:.2g} m, {p.wall:.2f} s)"
+                for p in sorted(better, key=lambda p: p.wall)
+            )
+            + f", against the default's {default.rms:.2g} m in {default.wall:.2f} s."
+        )
+    else:
+        cheapest = None
+        better_text = "No studied setting is strictly better than the default."
+    # The recommendation: first below the fast mode's stability limit (the default is not),
+    # then less error than the default, then the cheapest; its cost is reported as measured.
+    # (Euler at 5 ms against RK4 at 10 ms is close to a tie in cost, 2 x (1 callback +
+    # controller + loop) against 4 callbacks + controller + loop, so a cost cap would let the
+    # machine's noise decide.)
+    fit = [
+        p
+        for p in points
+        if p.rms < default.rms
+        and calm(p)
+        and abs(0.05 / p.dt - round(0.05 / p.dt)) < 1e-9  # keeps log_interval = 0.05 s valid
+    ]
+    if fit:
+        pick = min(fit, key=lambda p: p.wall)
+        recommend_text = (
+            f"**Recommendation: {pick.integrator} at {pick.dt * 1e3:g} ms**, the cheapest "
+            "setting that is both below the fast mode's stability limit (calm up to "
+            f"{ms(calm_limit[pick.integrator])}, next item) and more accurate than the "
+            f"default: {default.rms / pick.rms:.1f}x less error at {pick.wall / default.wall:.2f}x "
+            "its cost (a near tie: in five runs of this bench on this machine it came out "
+            "between 0.7x and 1.3x). It keeps the default `log_interval = 0.05 s` a whole "
+            "multiple of the step."
+        )
+        if cheapest is not None and cheapest is not pick:
+            recommend_text += (
+                f" If cost matters more than the oscillation, {cheapest.integrator} at "
+                f"{cheapest.dt * 1e3:g} ms is strictly better than the default "
+                f"({default.rms / cheapest.rms:.1f}x less error at "
+                f"{cheapest.wall / default.wall:.2f}x the cost) but keeps the default's "
+                "sustained oscillation."
+            )
+    elif cheapest is not None:
+        recommend_text = (
+            f"**Recommendation: {cheapest.integrator} at {cheapest.dt * 1e3:g} ms** (cheapest "
+            "strictly better setting; none studied is also calm)."
+        )
+    else:
+        recommend_text = "Keep the default."
+    same_dt_euler = next((p for p in points if p.integrator == "euler" and p.dt == 0.01), None)
+    euler_text = ""
+    if same_dt_euler is not None:
+        euler_text = (
+            f" At the same 10 ms, Euler's error is {same_dt_euler.rms / default.rms:.2f}x "
+            f"RK4's, at {same_dt_euler.wall / default.wall:.2f}x the cost: one evaluation per "
+            "step instead of four, and Euler's own first-order plant error happens to partly "
+            "cancel the controller's sampling error instead of adding to it."
+        )
+
+    targets = [
+        (
+            f"plant step within {PLANT_TARGET}x of the floor",
+            plant.ratio <= PLANT_TARGET,
+            f"{plant.ratio:.2f}x ({plant_d.ratio:.2f}x with eq. (40))"
+            + (
+                ""
+                if plant.ratio <= PLANT_TARGET
+                else f": {plant.ratio / PLANT_TARGET - 1:.0%} over; the empty callback alone "
+                f"is {empty.ratio:.2f}x"
+            ),
+        ),
+        (
+            f"full Case 1 run within {FULL_TARGET}x of the floor's time",
+            full.ratio <= FULL_TARGET,
+            f"{full.ratio:.1f}x"
+            + ("" if full.ratio <= FULL_TARGET else f": {full.ratio / FULL_TARGET:.1f}x over"),
+        ),
+        (
+            f"full run at least {RTF_TARGET:.0f}x real time",
+            rtf_full >= RTF_TARGET,
+            f"{rtf_full:.0f}x"
+            + ("" if rtf_full >= RTF_TARGET else f": {RTF_TARGET / rtf_full:.1f}x short"),
+        ),
+        (
+            f"full run at least {REF_TARGET:.0f}x faster than the SciPy reference",
+            ref_over_full >= REF_TARGET,
+            f"{ref_over_full:.2f}x (closed loop without outputs: {ref_over_closed:.2f}x; "
+            f"noise off: {quiet_ratio:.2f}x)",
+        ),
+    ]
+    target_lines = "\n".join(f"| {name} | {verdict(ok)} | {what} |" for name, ok, what in targets)
+
+    return f"""# Performance: auv-mj beside the physics floor and its peers
+
+Regenerate everything on this page (table, study, plot) with
+
+    python bench/run.py --write
+
+({meta["elapsed"]:.0f} s for this run; `--reps N` sets the repetitions, default 5). Every row
+below was measured in that one process run, the rows interleaved repetition by repetition in a
+fresh shuffled order each time (after a garbage collection and a 0.2 s pause), so load from
+other processes falls on all rows alike; a row's wall time is the
+median over {meta["reps"]} repetitions with the min-max beside it, and "x floor" is the median
+of the per-repetition ratios to the RK4 floor of the same repetition. No test depends on any
+of these numbers.
+
+Machine: {meta["cpus"]} CPUs, load average {meta["load0"]} at the start and {meta["load1"]} at
+the end (other processes were running: the spread column shows what that did). Python
+{meta["python"]}, MuJoCo {meta["mujoco"]}, NumPy {meta["numpy"]}, SciPy {meta["scipy"]}.
+
+## The table: Case 1, {sim_time:.1f} s simulated, {floor.steps} steps of 10 ms
+
+{table_markdown(rows, sim_time, errors)}
+- *floor*: `mj_step` on the REMUS 100 model with nothing installed, the same steps, RK4 as the
+  default (and Euler). *Empty callback*: a Python `mjcb_control` that returns at once; MuJoCo
+  calls it once per evaluation, four times per RK4 step.
+- *plant*: `Plant` with its hydrodynamics callback under a constant input; *+ eq. (40)*: the
+  paper's disturbance too, its noise latched once per step as the runner does.
+- *closed loop*: `auv_mj.simulation.run(case1)` without a sink: CT controller, plant state,
+  trajectory, per-step metrics and the 20 Hz log kept in memory.
+- *full run*: `auv_mj.cli.main(["run", "case1", "--out", DIR, "--quiet"])` in the same process:
+  CSV, metrics, five figures and the Rerun recording included. *Startup* (a fresh interpreter
+  importing everything `auv-mj run` loads) is measured separately in a subprocess and is not
+  in the full-run row; `auv-mj run case1` from a shell costs about the sum of the two.
+- *reference*: `auv_mj.reference.closed_loop_ct`: the same closed loop (eqs. (1)-(3), (15),
+  (26)) as one continuous-time ODE for DOP853, restarted at every noise sample ({restarts} times).
+  It has no cheaper setting: looser tolerances cost about the same, because the restarts set the
+  cost, and at its loosest it is still {errors.get("reference", math.nan):.1g} m from the
+  converged run, against {errors.get("closed", math.nan):.2g} m for the default MuJoCo run. So
+  "at the same accuracy" here means: SciPy at its cheapest, which is already far more accurate.
+- *RMS error*: position error against the converged continuous-time solution (below), on the
+  logged samples.
+
+## Targets
+
+| target | | measured |
+|---|---|---|
+{target_lines}
+
+Single runs of this bench on a shared machine move these ratios: on the day this page was
+written, seven runs gave the plant row 2.5x to 3.6x the floor (typically about 3.2x) and the
+full run 7x to 10x; none met a target.
+
+What bounds the remaining cost, from the rows above:
+
+- **The Python callback itself.** An empty `mjcb_control` costs {cb_us:.2f} us per call, and
+  RK4 calls it four times: the empty-callback row is already {empty.ratio:.2f}x the floor.
+  The plant's callback body then adds {body_us:.2f} us per stage (measured by ablation:
+  `mj_fwdActuation` about 0.3 us, `planar_force` about 0.6 us, reading and writing the three
+  force arrays about 0.4 us, the rest the solve in plain float arithmetic). {PLANT_TARGET}x
+  the floor would leave {budget_us:.2f} us per stage for the body, {cut:.0%} less than now.
+  {budget_text} Closing that gap needs a compiled callback (a MuJoCo plugin in C), not more
+  Python tuning; this page does not go there.
+- **The runner's loop** costs {loop_us:.1f} us per step on top of the plant with eq. (40)
+  ({closed_us:.1f} us in all; the difference is taken within each repetition, but on a busy
+  machine it still moves by a few us between runs): the CT controller
+  (`controllers.ct.step`, about 3.7 us, most of it the coordinate transform and f of
+  eq. (3)), reading the plant state, sampling the
+  trajectory, latching the noise, the per-step metrics and, every fifth step, a log row.
+- **The outputs** of a full run cost {full_extra:.2f} s beyond the closed loop itself. Timed
+  one by one on the same result (once, after the table): {breakdown_text}. The figures do not
+  scale with the run's length (they decimate), the CSV and the recording do, with the logged
+  samples (20 Hz), not the steps.
+- **The reference**: SciPy's cost is set by the {restarts} restarts the held noise forces (about
+  1 ms each in `solve_ivp`'s setup); with the noise off it needs no restarts and integrates the
+  continuous loop with large adaptive steps, and then it is {1 / quiet_ratio:.1f}x *faster*
+  than the MuJoCo loop, while still more accurate. The MuJoCo loop cannot take large steps:
+  it is a sampled-data loop (the controller runs at every 10 ms step, as a digital controller
+  would), and that sampling is also its accuracy limit (next section).
+
+## Accuracy against cost
+
+![Case 1 accuracy against cost]({figure})
+
+Converged run: the continuous-time closed loop `closed_loop_ct` with the noise on, at
+rtol = atol = {CONVERGED_TOL:g}. That is the limit the stepped loop converges to as dt -> 0,
+whatever the integrator; the noise is a held input with sample time 0.1 s, identical in every
+run because every dt studied divides 0.1 s, so the curves measure discretisation alone. A
+MuJoCo run at 0.5 ms would itself be ~0.4 mm off that limit (the error is first order), too
+close to the smallest errors here to serve as the reference. Each study run logs at
+{STUDY_LOG} s (a multiple of every dt); the error is the RMS over the whole {sim_time:.0f} s.
+Each run's (`simulation.run`, no sink) process CPU time is measured, which other processes
+disturb less than wall time (the loop is single-threaded, so on an idle machine the two are
+equal). The cost compared and plotted is steps x the median us/step of that integrator's runs:
+a step costs the same whatever dt, while single runs on this shared machine scatter by tens of
+percent. The SciPy point is one more run of the table's reference, its CPU time measured.
+
+{study_markdown(points)}
+- **First order for both integrators.** The controller is sampled with a zero-order hold at
+  every physics step (its own states advance by forward Euler), so the closed-loop error is
+  first order in dt whatever integrates the plant: RK4 makes the plant exact to 1e-6 m
+  (`docs/plant.md`), but the sampling error it cannot remove dominates. Halving dt halves the
+  error for both integrators.
+- **Where the default sits.** {better_text}{euler_text}
+- {recommend_text} The defaults live in `auv_mj/scenario.py` (`DEFAULTS`); this page does
+  not change them. Checked once by hand beyond Case 1 (not regenerated here): on Case 3 with
+  the y = 18 start, Euler's error equals RK4's at the same step (3.1 mm at 10 ms, 1.2 mm at
+  5 ms, against the continuous loop) in about 0.47x the time; on Case 2 (SMC, against RK4 at
+  0.5 ms) Euler's is lower (1.9 mm against 2.9 mm at 10 ms) in 0.48x the time.
+- **The 9.3 rad/s mode.** With the Case 1 gains the closed loop has a lightly damped fast
+  mode at about 9.3 rad/s (the saturated tau_c dynamics of eq. (26), mu = 0.01, K3 = 500).
+  Sampling it every step with a forward-Euler controller update moves it across the
+  stability boundary; the saturation (tanh) then bounds it into a sustained oscillation of
+  tau_r. Mapped with the noise off (the held noise puts broadband content into tau_r that
+  would hide it), as the tau_r amplitude in 5-15 rad/s over the last 100 s (N m; calm runs
+  stay below 1e-4, a sustained cycle is above {MODE_SUSTAINED}):
+
+{modes_markdown(modes)}
+  RK4: calm up to {ms(calm_rk4)}, cycling from {ms(cyc_rk4)}; Euler: calm up to
+  {ms(calm_eu)}, cycling from {ms(cyc_eu)}. The plant integrator does not matter, the
+  controller's sampling does. **So the default 10 ms is {default_state}**{cycle_text}
+  Case 3's gains (K1 = 50, K2 = 0.08, mu = 0.02) are calm at 10 ms and cycle
+  at 20 ms (4.8 rad/s, checked by hand).
+
+## Fossen's Python Vehicle Simulator
+
+Fossen's Python Vehicle Simulator, `remus100`, runs at about 72x real time on this machine
+(about 275 us a step at 50 Hz; NOTES, measured earlier, not rerun here). auv-mj's full run is
+{rtf_full:.0f}x real time and its closed loop without outputs {sim_time / r["closed"].wall:.0f}x,
+at {r["closed"].us_per_step(r["closed"].wall):.0f} us a step at 100 Hz. That is not like for
+like, and the differences cut both ways:
+
+- PVS simulates 6 DOF (heave, roll and pitch, fins, a spheroid hull, rudder and stern-plane
+  actuator dynamics); auv-mj the paper's 3-DOF planar model. Per step PVS does more physics.
+- PVS steps forward Euler at 50 Hz; auv-mj RK4 at 100 Hz: four evaluations per step and twice
+  the steps, so four callbacks per 10 ms against one evaluation per 20 ms.
+- auv-mj applies the added mass exactly at every RK4 stage (sway added mass 1.16x the rigid
+  mass; see `docs/plant.md`); PVS folds added mass into a constant mass matrix, which it can
+  because it writes its own equations of motion rather than a rigid-body engine's.
+- auv-mj's loop includes the CT controller with its observer at every step, per-step metrics
+  and logging; the full run includes CSV, figures and a Rerun recording. PVS grows its log
+  with `np.vstack` inside the loop, which costs more per step as the run grows.
+
+So per unit of simulated time auv-mj is about {rtf_full / 72:.1f}x faster end to end (and
+{sim_time / r["closed"].wall / 72:.1f}x without outputs) while evaluating its model eight times
+as often (4 RK4 stages at 100 Hz against 1 Euler step at 50 Hz). PVS builds its 6-DOF matrices
+with numpy at every step, and at 6 x 6 numpy's per-call overhead dominates; auv-mj's callback
+is plain floats for the same reason (NOTES measured a drag callback at 3.2 us a step in plain
+floats against 5.0 us with numpy). A like-for-like comparison would need PVS's `remus100`
+reduced to the horizontal plane, or auv-mj run in 6 DOF (the general Jacobian path exists,
+with `mj_jacBody`, `mj_fullM` and a dense solve, and is slower than the planar one).
+
+## What was optimised (issue 5)
+
+Per RK4 step, before (commit 3ae3900) and after, with `python bench/ab.py` under each tree
+(`PYTHONPATH=<checkout of 3ae3900> python bench/ab.py` for the old one), the two trees'
+processes alternated three times, 5 repetitions each, process CPU time, minimum; the floor was
+4.9 us/step in both. This table is a record of the change, not regenerated by `bench/run.py`.
+
+{optimised_markdown()}
+Every change keeps `python -m pytest -q` passing, including the plant cross-checks (planar and
+general paths equal to 1e-10, RK4 fourth order, under 1 mm against SciPy).
+"""
+
+
+# --- main -----------------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--write", action="store_true", help="write docs/performance.md and its plot")
+    ap.add_argument("--reps", type=int, default=None, help="repetitions per row (default 5)")
+    ap.add_argument("--quick", action="store_true", help="a 20 s Case 1 and a small study")
+    ap.add_argument("--doc", type=Path, default=DOC, help="where --write puts the markdown")
+    args = ap.parse_args(argv)
+    reps = args.reps or (1 if args.quick else 5)
+    start = time.perf_counter()
+    load0 = " / ".join(f"{x:.1f}" for x in os.getloadavg())
+    sc = case1(("t_end", 20.0)) if args.quick else case1()
+    n = round(sc.t_end / sc.timestep)
+    print(f"Case 1: {sc.t_end:.1f} s, {n} steps; {reps} repetitions per row")
+
+    refs: dict = {}
+    rows = measure_table(sc, reps, args.quick, refs)
+    print("outputs of a full run, one by one")
+    breakdown = outputs_breakdown(sc)
+    for name, wall in breakdown.items():
+        print(f"  {name}: {wall:.2f} s")
+
+    print("converged runs (SciPy, tight tolerance)")
+    t_grid = log_times(sc, STUDY_LOG)
+    converged = closed_loop_ct(sc, t_grid, rtol=CONVERGED_TOL, atol=CONVERGED_TOL)
+    quiet_sc = resolve(sc.table, [("disturbance.noise", False)])
+    converged_quiet = closed_loop_ct(quiet_sc, t_grid, rtol=CONVERGED_TOL, atol=CONVERGED_TOL)
+
+    print("accuracy against cost")
+    points = study(sc, QUICK_STUDY if args.quick else STUDY, converged, t_grid)
+    model_costs(points)
+    t0 = time.process_time()
+    time_reference(sc, SCIPY_TOL)
+    ref_cpu = time.process_time() - t0
+    print(f"  SciPy reference, rtol {SCIPY_TOL:g}: {ref_cpu:.2f} s CPU")
+    print("fast-mode map (noise off)")
+    modes = mode_map(sc, QUICK_MODE_MAP if args.quick else MODE_MAP)
+    default = next(p for p in points if p.integrator == "rk4" and p.dt == 0.01)
+    quiet_default = run(resolve(quiet_sc.table, [("simulation.log_interval", STUDY_LOG)]))
+    errors = {
+        "closed": default.rms,
+        "full": default.rms,
+        "reference": rms_against(refs["noise"]["states"], refs["noise"]["t"], converged, t_grid),
+        "closed_quiet": float(
+            np.sqrt(
+                np.mean(
+                    (quiet_default.columns["x"] - converged_quiet[:, 0]) ** 2
+                    + (quiet_default.columns["y"] - converged_quiet[:, 1]) ** 2
+                )
+            )
+        ),
+        "reference_quiet": rms_against(
+            refs["quiet"]["states"], refs["quiet"]["t"], converged_quiet, t_grid
+        ),
+    }
+    sim_time = n * sc.timestep
+    meta = {
+        "reps": reps,
+        "cpus": os.cpu_count(),
+        "load0": load0,
+        "load1": " / ".join(f"{x:.1f}" for x in os.getloadavg()),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "elapsed": time.perf_counter() - start,
+    }
+    print()
+    print(table_markdown(rows, sim_time, errors))
+    print(study_markdown(points))
+    print(modes_markdown(modes))
+    if args.write:
+        doc = args.doc
+        figure_path = doc.parent / "figures" / FIGURE_NAME
+        plot(
+            points,
+            modes,
+            [(f"SciPy reference, rtol {SCIPY_TOL:g}", ref_cpu, errors["reference"])],
+            default,
+            figure_path,
+        )
+        text = report(
+            rows, points, modes, errors, breakdown, sim_time, meta, f"figures/{FIGURE_NAME}"
+        )
+        doc.parent.mkdir(parents=True, exist_ok=True)
+        doc.write_text(text)
+        print(f"wrote {doc} and {figure_path}")
+    print(f"{time.perf_counter() - start:.0f} s in all")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
