@@ -4,9 +4,20 @@
     auv-mj compare A B [...] [--out DIR] [--set KEY=VALUE ...] [--force] [--no-record]
     auv-mj replay DIR_OR_FILE
     auv-mj scenarios
+    auv-mj sweep SPEC [--out DIR] [--workers N] [--scheduler ADDRESS] [--quiet] [--dry-run]
 
-Exit status: 0 done, 2 bad input (nothing written), 3 the run diverged (what was simulated is
-kept), 130 interrupted by SIGINT/SIGTERM (files finished, status "interrupted").
+Exit status: 0 done; 1 the simulation or writing failed (one-line error; what was simulated
+is kept with status "error", files whose writing failed stay ``*.partial``); 2 bad input
+(nothing written, not even the folder); 3 the run diverged (what was simulated is kept,
+status "diverged"); 130 interrupted by SIGINT/SIGTERM (files finished, status "interrupted").
+
+Outputs are written under temporary names (``*.partial``, ``figures.partial/``) and renamed
+when complete; ``metrics.json`` is written after the data and the recording. ``--force``
+first deletes the outputs a previous run left in the folder (only the names auv-mj writes),
+so everything in it comes from the new run; other files are left alone.
+
+Nothing here opens a network connection; ``replay`` starts the Rerun viewer only when asked
+and a display is present. Set ``AUV_MJ_DEBUG=1`` to get the traceback of an internal error.
 """
 
 from __future__ import annotations
@@ -14,13 +25,20 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import shutil
 import signal
 import sys
+import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-EXIT_OK, EXIT_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+RUN_OUTPUTS = ("scenario.toml", "timeseries.csv", "metrics.json", "recording.rrd", "figures")
+"""What ``auv-mj run`` writes into its folder (each also as ``<name>.partial`` while written)."""
+COMPARE_OUTPUTS = ("comparison.md", "recording.rrd", "compare_*.png", ".compare.partial")
+"""What ``auv-mj compare`` writes beside its run folders."""
 
 
 class InputError(Exception):
@@ -42,7 +60,12 @@ def _parser() -> argparse.ArgumentParser:
             help="override a scenario field by its dotted key, e.g. controller.mu=0.02 "
             "(repeatable; keys in docs/scenarios.md)",
         )
-        sp.add_argument("--force", action="store_true", help="write into an existing folder")
+        sp.add_argument(
+            "--force",
+            action="store_true",
+            help="write into an existing folder, first deleting the outputs a previous run "
+            "left there (other files are kept)",
+        )
         sp.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
         sp.add_argument("--quiet", action="store_true", help="no progress output")
 
@@ -55,6 +78,13 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("replay", help="open a recording (headless: verify and summarise it)")
     rep.add_argument("path", type=Path, help="a run folder or a .rrd file")
     sub.add_parser("scenarios", help="list the built-in scenarios")
+    # listed in --help only; `auv-mj sweep ...` is parsed by auv_mj.sweep (see main)
+    sub.add_parser(
+        "sweep",
+        add_help=False,
+        help="run a scenario over axes of --set keys, resumably, on local processes or Dask "
+        "(docs/sweeps.md; auv-mj sweep --help)",
+    )
     return p
 
 
@@ -84,15 +114,44 @@ def _resolve(source: str, overrides: Sequence[str]):
         raise InputError(f"scenario {source}: {exc}") from None
 
 
-def _prepare_out(out: Path, force: bool) -> None:
+def _prepare_out(out: Path, force: bool, outputs: Sequence[str] = RUN_OUTPUTS) -> None:
+    """Create ``out``; refuse a non-empty one without ``force``; with it, delete the stale
+    ``outputs`` of a previous run (and their ``.partial`` leftovers), nothing else."""
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a folder")
     if out.exists() and any(out.iterdir()) and not force:
         raise InputError(
-            f"output folder {out} already holds files; pass --force to overwrite them "
+            f"output folder {out} already holds files; pass --force to replace its outputs "
             "or --out to choose another folder"
         )
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _remove_outputs(out, outputs)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot prepare the folder: {exc}") from None
+
+
+def _remove_outputs(folder: Path, outputs: Sequence[str]) -> None:
+    for pattern in outputs:
+        for name in (pattern, pattern + ".partial"):
+            for path in folder.glob(name):
+                if path.is_dir() and not path.is_symlink():
+                    for png in path.glob("*.png"):
+                        png.unlink()
+                    with contextlib.suppress(OSError):  # a folder holding other files stays
+                        path.rmdir()
+                else:
+                    path.unlink()
+
+
+def _publish_dir(tmp: Path, final: Path) -> None:
+    """Move the finished folder ``tmp`` to ``final`` (file by file if ``final`` exists)."""
+    if not final.exists():
+        os.replace(tmp, final)
+        return
+    for path in tmp.iterdir():
+        os.replace(path, final / path.name)
+    tmp.rmdir()
 
 
 def run_info(scenario) -> dict:
@@ -123,40 +182,74 @@ def _progress_printer(total: float, quiet: bool):
     return progress
 
 
+@contextlib.contextmanager
+def _warnings_as_lines() -> Iterator[None]:
+    """Python warnings raised in the block (e.g. a figure with nothing to draw) as one line
+    each on stderr, without the source line."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    for w in caught:
+        print(f"auv-mj: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
+
+
 def simulate_into(scenario, out: Path, *, record: bool, quiet: bool, stop=None) -> dict:
-    """Run ``scenario`` writing every output into ``out``; returns its metrics."""
+    """Run ``scenario`` writing every output into ``out``; returns its metrics.
+
+    The samples stream to the CSV, the recording, the metrics' reduction and the figures'
+    decimation (:mod:`auv_mj.outputs`): memory does not grow with ``t_end``. A run that
+    diverges, is interrupted or fails inside the simulation still finishes every file, with
+    that status. Any other failure (a sink raising, e.g. a full disk) propagates, leaving
+    the files being written as ``*.partial`` and no ``metrics.json``.
+    """
     from auv_mj import outputs
-    from auv_mj.simulation import columns_for, run
+    from auv_mj.simulation import SimulationError, columns_for, expected_rows, run
 
     outputs.write_atomic(out / "scenario.toml", scenario.to_toml())
-    csv = outputs.CsvStream(out / "timeseries.csv", columns_for(scenario.kind))
-    sinks = [csv]
+    names = columns_for(scenario.kind)
+    csv = outputs.CsvStream(out / "timeseries.csv", names)
+    figure_series = outputs.FigureSeries(names, expected_rows(scenario))
+    sinks = [csv, figure_series]
     recorder = None
+    rrd = out / "recording.rrd"
+    rrd_partial = rrd.with_name(rrd.name + ".partial")
     info = run_info(scenario)
-    if record:
-        from viz.recording import RunRecorder
-
-        recorder = RunRecorder(out / "recording.rrd", info)
-        recorder.set_scenario(scenario.to_toml())
-        sinks.append(recorder.log_block)
-
-    def sink(block):
-        for s in sinks:
-            s(block)
-
     try:
-        result = run(
-            scenario, sink=sink, progress=_progress_printer(scenario.t_end, quiet), stop=stop
-        )
-    finally:
-        csv.close()
+        if record:
+            from viz.recording import RunRecorder
+
+            recorder = RunRecorder(rrd_partial, info)
+            recorder.set_scenario(scenario.to_toml())
+            sinks.append(recorder.log_block)
+
+        def sink(block):
+            for s in sinks:
+                s(block)
+
+        try:
+            result = run(
+                scenario, sink=sink, progress=_progress_printer(scenario.t_end, quiet), stop=stop
+            )
+        except SimulationError as exc:  # keep what was simulated, status "error"
+            result = exc.result
+    except BaseException as exc:
+        csv.abort()
+        if recorder is not None:  # close the .partial recording cleanly if it still can
+            with contextlib.suppress(Exception):
+                recorder.finish(None, status=f"error: {type(exc).__name__}: {exc}")
+        raise
+    csv.close()
     values = outputs.metrics(result)
+    if recorder is not None:
+        recorder.finish(values, status=result.status)
+        os.replace(rrd_partial, rrd)
     outputs.write_metrics(out / "metrics.json", values)
     from viz.figures import run_figures
 
-    run_figures(result.columns, info, out / "figures")
-    if recorder is not None:
-        recorder.finish(values, status=result.status)
+    figures = out / "figures.partial"
+    with _warnings_as_lines():
+        run_figures(figure_series.series(), info, figures)
+    _publish_dir(figures, out / "figures")
     return values
 
 
@@ -181,9 +274,25 @@ def _summary(values: dict, out: Path) -> str:
 
 
 def _exit_status(values: dict) -> int:
-    return {"ok": EXIT_OK, "diverged": EXIT_DIVERGED, "interrupted": EXIT_INTERRUPTED}[
-        values["status"]
-    ]
+    return {
+        "ok": EXIT_OK,
+        "error": EXIT_ERROR,
+        "diverged": EXIT_DIVERGED,
+        "interrupted": EXIT_INTERRUPTED,
+    }[values["status"]]
+
+
+def _report(values: dict, out: Path) -> None:
+    """One line on stderr for a run that did not finish normally."""
+    status = values["status"]
+    if status in ("diverged", "error"):
+        what = "diverged" if status == "diverged" else "failed"
+        message = " ".join(str(values["message"]).split())
+        print(
+            f"auv-mj: {values['scenario']} {what}: {message}; what was simulated "
+            f'is kept in {out}/ (metrics.json status "{status}")',
+            file=sys.stderr,
+        )
 
 
 def cmd_run(args) -> int:
@@ -195,6 +304,7 @@ def cmd_run(args) -> int:
             scenario, out, record=not args.no_record, quiet=args.quiet, stop=lambda: flag[0]
         )
     print(_summary(values, out))
+    _report(values, out)
     return _exit_status(values)
 
 
@@ -218,7 +328,7 @@ def cmd_compare(args) -> int:
             resolved.append(("run", _resolve(source, args.overrides)))
     names = [item.name for _, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
-    _prepare_out(out, args.force)
+    _prepare_out(out, args.force, COMPARE_OUTPUTS)
     runs, table = [], []
     status = EXIT_OK
     with _interruptible() as flag:
@@ -228,22 +338,32 @@ def cmd_compare(args) -> int:
             else:
                 sub = out / item.name
                 sub.mkdir(exist_ok=True)
+                _remove_outputs(sub, RUN_OUTPUTS)
                 values = simulate_into(
                     item, sub, record=False, quiet=args.quiet, stop=lambda: flag[0]
                 )
+                _report(values, sub)
                 scenario, series, values = _load_run(sub)
             runs.append((series, run_info(scenario)))
             table.append(values)
             status = max(status, _exit_status(values))
+            if flag[0]:
+                break  # interrupted: compare what has run, start nothing new
     from viz.figures import compare_figures
 
-    compare_figures(runs, out)
+    figures = out / ".compare.partial"
+    with _warnings_as_lines():
+        compare_figures(runs, figures)
+    _publish_dir(figures, out)
     text = comparison_table(table)
     outputs.write_atomic(out / "comparison.md", text)
     if not args.no_record:
         from viz.recording import write_comparison
 
-        write_comparison(out / "recording.rrd", runs, table)
+        rrd = out / "recording.rrd"
+        partial = rrd.with_name(rrd.name + ".partial")
+        write_comparison(partial, runs, table)
+        os.replace(partial, rrd)
     print(text)
     print(f"outputs in {out}/")
     return status
@@ -279,14 +399,14 @@ def cmd_replay(args) -> int:
     path = args.path / "recording.rrd" if args.path.is_dir() else args.path
     if not path.exists():
         raise InputError(f"replay: no recording at {path}")
-    import os
-
     from viz.recording import summarize
 
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         viewer = shutil.which("rerun")
         if viewer:
-            return __import__("subprocess").call([viewer, str(path)])
+            import subprocess
+
+            return subprocess.call([viewer, str(path)])  # the viewer the user asked for
     summary = summarize(path)
     print(f"{path}: no display; verified and summarised instead")
     print(json.dumps(summary, indent=2))
@@ -303,6 +423,11 @@ def cmd_scenarios(args) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["sweep"]:  # its own parser and exit statuses (auv_mj/sweep.py)
+        from auv_mj.sweep import main as sweep_main
+
+        return sweep_main(argv[1:])
     args = _parser().parse_args(argv)
     handler = {
         "run": cmd_run,
@@ -313,8 +438,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return handler(args)
     except InputError as exc:
-        print(f"auv-mj: error: {exc}", file=sys.stderr)
+        _error(str(exc))
         return EXIT_INPUT
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        if os.environ.get("AUV_MJ_DEBUG"):
+            raise
+        _error(
+            f"{type(exc).__name__}: {exc} (files being written when it failed are left as "
+            "*.partial; set AUV_MJ_DEBUG=1 for the traceback)"
+        )
+        return EXIT_ERROR
+
+
+def _error(message: str) -> None:
+    """One line on stderr, whatever the message holds."""
+    print("auv-mj: error: " + " ".join(message.split()), file=sys.stderr)
 
 
 if __name__ == "__main__":

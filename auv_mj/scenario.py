@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -29,6 +30,21 @@ from controllers.smc import SMCParams
 
 class ScenarioError(ValueError):
     """A scenario field is missing, unknown, of the wrong type or out of range."""
+
+
+MAX_STEPS = 10**8
+"""Most physics steps one run may take (t_end / timestep): 10^8 steps are about 1.5 h of wall
+time; a larger count is a typo (e.g. a timestep of 1e-9 s), refused before anything starts."""
+
+MAX_NOISE_SAMPLES = 2 * 10**6
+"""Most white-noise samples (t_end / disturbance.noise_sample_time) one run may draw: the
+noise of eq. (40) is drawn up front (:class:`auv_mj.disturbances.Disturbance`), about 150 bytes
+a sample, so this caps it near 300 MB (t_end <= 2e5 s at the default Ts = 0.1 s)."""
+
+MAX_COORDINATE = 1e9
+"""Largest |x|, |y| (m) or |psi| (rad) of an initial pose: MuJoCo treats 1e10 as unstable."""
+
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
 
 
 CT_KEYS = {"l": 0.35, "K1": 10.0, "K2": 0.024, "K3": 500.0, "mu": 0.01}
@@ -82,8 +98,9 @@ def _merge(base: dict, update: dict, prefix: str = "") -> None:
     for key, value in update.items():
         dotted = f"{prefix}{key}"
         if key not in base:
+            shown = f"'{dotted}'" if dotted.isprintable() else repr(dotted)
             raise ScenarioError(
-                f"unknown scenario key '{dotted}'{_suggest(key, base)}; "
+                f"unknown scenario key {shown}{_suggest(key, base)}; "
                 f"allowed here: {', '.join(sorted(base))}"
             )
         if isinstance(base[key], dict):
@@ -106,12 +123,20 @@ def _check_type(dotted: str, default: Any, value: Any) -> Any:
     if isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"'{dotted}' must be a number, got {value!r}")
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer too large for a double
+            number = math.inf
+        if not math.isfinite(number):
             raise ScenarioError(f"'{dotted}' must be a finite number, got {value!r}")
-        return float(value)
+        return number
     if isinstance(default, str):
         if not isinstance(value, str):
             raise ScenarioError(f"'{dotted}' must be a string, got {value!r}")
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:  # e.g. undecodable bytes of a --set argument
+            raise ScenarioError(f"'{dotted}' must be valid text, got {value!r}") from None
         return value
     if isinstance(default, list):
         if not isinstance(value, list) or len(value) != len(default):
@@ -159,8 +184,15 @@ def load_table(source: str | Path) -> tuple[dict, str]:
             f"scenario '{source}' is neither a built-in ({', '.join(builtin_names())}) "
             "nor an existing TOML file"
         )
+    if text_path.is_dir():
+        hint = (
+            f"; to rerun a run folder, pass {text_path / 'scenario.toml'}"
+            if (text_path / "scenario.toml").is_file()
+            else ""
+        )
+        raise ScenarioError(f"{text_path}: is a folder, not a TOML file{hint}")
     try:
-        table = tomllib.loads(text_path.read_text())
+        table = tomllib.loads(text_path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{text_path}: malformed TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
@@ -253,6 +285,11 @@ def resolve(table: dict, overrides: list[tuple[str, Any]] = ()) -> Scenario:
 
 
 def _validate(t: dict) -> None:
+    if not _NAME.fullmatch(t["name"]) or len(t["name"]) > 100:
+        raise ScenarioError(
+            "'name' names the output folder (runs/<name>): 1 to 100 letters, digits, '_', "
+            f"'-', '+' or '.', not starting with '.', '-' or '+'; got {t['name']!r}"
+        )
     if t["trajectory"] not in TRAJECTORIES:
         raise ScenarioError(
             f"'trajectory' must be one of {sorted(TRAJECTORIES)}, got {t['trajectory']!r}"
@@ -270,11 +307,32 @@ def _validate(t: dict) -> None:
         raise ScenarioError(f"'simulation.timestep' must be > 0 s, got {dt!r}")
     if dt > t["t_end"]:
         raise ScenarioError(f"'simulation.timestep' ({dt}) must not exceed 't_end' ({t['t_end']})")
+    if t["t_end"] / dt > MAX_STEPS:
+        raise ScenarioError(
+            f"'t_end' / 'simulation.timestep' = {t['t_end'] / dt:.3g} steps; at most "
+            f"{MAX_STEPS:.0e} are allowed (a longer run: raise the timestep or split it)"
+        )
     ratio = sim["log_interval"] / dt
     if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
         raise ScenarioError(
             "'simulation.log_interval' must be a whole multiple (>= 1) of "
             f"'simulation.timestep' ({dt} s), got {sim['log_interval']!r}"
+        )
+    pose = t["initial"]["pose"]
+    if not all(abs(q) < MAX_COORDINATE for q in pose):
+        raise ScenarioError(
+            f"'initial.pose' must lie within +-{MAX_COORDINATE:.0e} (m, m, rad; MuJoCo resets "
+            f"larger positions as unstable), got {pose!r}"
+        )
+    noise = t["disturbance"]
+    if noise["seed"] < 0:
+        raise ScenarioError(f"'disturbance.seed' must be an integer >= 0, got {noise['seed']!r}")
+    ts = noise["noise_sample_time"]
+    if ts > 0 and t["t_end"] / ts > MAX_NOISE_SAMPLES:
+        raise ScenarioError(
+            f"'t_end' / 'disturbance.noise_sample_time' = {t['t_end'] / ts:.3g} noise samples; "
+            f"at most {MAX_NOISE_SAMPLES:.0e} are allowed (they are drawn up front): "
+            "raise noise_sample_time or shorten t_end"
         )
     for section, builder in (
         ("actuators", lambda: _positive(t["actuators"], ("tau_u_max", "tau_r_max"))),
@@ -307,10 +365,23 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, float):
         return repr(value)  # shortest round-tripping form
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_toml_char(c) for c in value) + '"'
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _toml_char(c: str) -> str:
+    """One character inside a TOML basic string: escapes, control characters as \\uXXXX."""
+    if c in ('"', "\\"):
+        return "\\" + c
+    if c == "\n":
+        return "\\n"
+    if c == "\t":
+        return c
+    if ord(c) < 0x20 or ord(c) == 0x7F:
+        return f"\\u{ord(c):04x}"
+    return c
 
 
 def dumps_toml(table: dict) -> str:

@@ -8,9 +8,19 @@ scenario's actuators clamp), log every ``log_every``-th step, then ``mj_step``. 
 disturbance of eq. (40) itself is evaluated inside the hydrodynamics callback at every
 integrator stage.
 
-Logged samples are kept in preallocated columns and handed to ``sink`` in blocks, so a run
-can stream them (the Rerun recorder does); metrics that must see every step (time above the
-actuator limits, total variation of the inputs) are accumulated in the loop.
+Memory does not grow with the run's length: logged samples are collected in blocks of
+:data:`BLOCK_ROWS` rows and each full block is handed to ``sink`` (the CSV writer, the Rerun
+recorder, the figures' decimator) and to a :class:`auv_mj.outputs.MetricsAccumulator`, which
+keeps only what the metrics need (the last 100 s and running reductions). Metrics that must
+see every step (time above the actuator limits, total variation of the inputs) are
+accumulated in the loop. Only a run given no sink keeps every sample in
+:attr:`RunResult.columns` (for library use and tests; ``keep_columns`` overrides).
+
+The run stops at once, keeping what was logged, when the state runs away or turns non-finite,
+when the controller's command does (status ``diverged``), or when ``stop()`` says so (status
+``interrupted``). An exception in the loop (the MuJoCo callback, the controller, ...) raises
+:class:`SimulationError` carrying the partial :class:`RunResult` (status ``error``); an
+exception in a sink raises :class:`OutputError`.
 """
 
 from __future__ import annotations
@@ -23,7 +33,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from auv_mj.callbacks import CallbackError
 from auv_mj.disturbances import Disturbance
+from auv_mj.outputs import MetricsAccumulator
 from auv_mj.plant import Plant
 from auv_mj.scenario import Scenario
 from auv_mj.trajectories import get_trajectory
@@ -45,13 +57,22 @@ UNITS = {
 }  # fmt: skip
 
 SPEED_LIMIT = 50.0  # m/s or rad/s: beyond this the state has run away (REMUS cruises at 1.5)
-BLOCK_ROWS = 2000
+INPUT_LIMIT = 1e9  # N, N m: a larger command has run away. MuJoCo 4.0 deadlocks when it warns
+# about a "huge" control (> 1e10) inside a Python callback, so none is ever applied.
+BLOCK_ROWS = 2000  # logged rows per block handed to the sinks
+POLL_STEPS = 100  # stop() is polled at least every this many steps (about 5 ms of wall time)
 
 Block = Mapping[str, np.ndarray]
 
 
 def columns_for(kind: str) -> tuple[str, ...]:
     return BASE_COLUMNS + (CT_COLUMNS if kind == "ct" else SMC_COLUMNS)
+
+
+def expected_rows(scenario: Scenario) -> int:
+    """Rows a run of ``scenario`` logs when it runs to the end."""
+    n_steps = round(scenario.t_end / scenario.timestep)
+    return -(-n_steps // scenario.log_every)
 
 
 def wrap_angle(a: float) -> float:
@@ -62,21 +83,37 @@ def wrap_angle(a: float) -> float:
 
 @dataclass
 class RunResult:
-    """What a run produced: logged columns, per-step accumulators, status and timings."""
+    """What a run produced: per-step accumulators, status, timings, and the logged samples
+    reduced for the metrics (:attr:`summary`) or, if kept, whole (:attr:`columns`)."""
 
     scenario: Scenario
-    columns: dict[str, np.ndarray]
+    columns: dict[str, np.ndarray] | None  # every logged sample, or None when streamed
     steps: int
-    status: str  # "ok" | "diverged" | "interrupted"
+    status: str  # "ok" | "diverged" | "interrupted" | "error"
     message: str = ""
     wall_time: float = 0.0
     limit_time: tuple[float, float] = (0.0, 0.0)  # s above |tau_u|max, |tau_r|max
     total_variation: tuple[float, float] = (0.0, 0.0)  # sum |delta tau| over all steps
+    summary: MetricsAccumulator | None = None
     extra: dict = field(default_factory=dict)
 
     @property
     def sim_time(self) -> float:
         return self.steps * self.scenario.timestep
+
+
+class SimulationError(RuntimeError):
+    """The simulation failed (an exception in the MuJoCo callback, the controller, the
+    trajectory, ...). :attr:`result` holds what was simulated until then (status ``error``);
+    every logged sample up to the failure has been handed to the sink."""
+
+    def __init__(self, message: str, result: RunResult):
+        super().__init__(message)
+        self.result = result
+
+
+class OutputError(RuntimeError):
+    """A sink failed (e.g. the disk is full): what it was writing may be incomplete."""
 
 
 class _Controller:
@@ -91,6 +128,10 @@ class _Controller:
         self.ell = self.params.l if self.kind == "ct" else 0.0  # SMC: reference point = vehicle
 
 
+def _fmt(*values: float) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)
+
+
 def run(
     scenario: Scenario,
     *,
@@ -98,13 +139,22 @@ def run(
     progress: Callable[[float], None] | None = None,
     stop: Callable[[], bool] | None = None,
     plant: Plant | None = None,
+    keep_columns: bool | None = None,
 ) -> RunResult:
     """Simulate ``scenario``; returns a :class:`RunResult`.
 
-    ``sink(block)`` receives logged samples in blocks as the run goes; ``progress(t)`` is
-    called about every 2 % of the run; ``stop()`` is polled as often and ends the run early
-    (status ``interrupted``) when it returns True. The run also stops, status ``diverged``,
-    when the state becomes non-finite or a speed exceeds :data:`SPEED_LIMIT`.
+    ``sink(block)`` receives the logged samples in blocks of at most :data:`BLOCK_ROWS` rows
+    as the run goes (fresh arrays: a sink may keep them); ``progress(t)`` is called about
+    every 2 % of the run; ``stop()`` is polled at least every :data:`POLL_STEPS` steps and ends
+    the run early (status ``interrupted``) when it returns True. The run also stops, status
+    ``diverged``, when the state becomes non-finite or a speed exceeds :data:`SPEED_LIMIT`,
+    when the command becomes non-finite or exceeds :data:`INPUT_LIMIT`, or when MuJoCo flags
+    the acceleration as unstable. ``keep_columns`` (default: only when there is no sink)
+    keeps every sample in :attr:`RunResult.columns`; otherwise it is None and memory stays
+    bounded whatever ``t_end``.
+
+    Raises :class:`SimulationError` (with the partial result) when the simulation itself
+    raises, :class:`OutputError` when ``sink`` does; the MuJoCo callback is removed either way.
     """
     dt = scenario.timestep
     n_steps = round(scenario.t_end / dt)
@@ -130,93 +180,157 @@ def run(
     u_max, r_max = scenario.tau_max
 
     names = columns_for(kind)
-    n_rows = (n_steps + log_every - 1) // log_every
-    buf = np.empty((n_rows, len(names)))
-    rows = 0
-    flushed = 0
+    width = len(names)
+    summary = MetricsAccumulator(kind)
+    if keep_columns is None:
+        keep_columns = sink is None
+    kept: list[np.ndarray] | None = [] if keep_columns else None
+    buf = np.empty((BLOCK_ROWS, width))
+    rows = 0  # rows filled in buf
     prev_u = prev_r = None
     over_u = over_r = 0
     tv_u = tv_r = 0.0
     status, message = "ok", ""
-    check_every = max(1, n_steps // 50)
+    report_every = max(1, n_steps // 50)
+    poll_every = min(report_every, POLL_STEPS)
     model, data = plant.model, plant.data
+    # MuJoCo resets the state to the model's rest pose when it finds a position or an
+    # acceleration "Nan, Inf or huge" (a warning, no error): its warning counters tell
+    bad_pos = data.warning[int(mujoco.mjtWarning.mjWARN_BADQPOS)]
+    bad_acc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
+    warned = bad_pos.number + bad_acc.number
     mj_step = mujoco.mj_step
     wall0 = time.perf_counter()
 
-    def flush(upto: int) -> None:
-        nonlocal flushed
-        if sink is not None and upto > flushed:
-            sink({name: buf[flushed:upto, i] for i, name in enumerate(names)})
-        flushed = upto
+    def flush() -> None:
+        """Hand the filled rows of ``buf`` to the reductions and the sink; start a new buffer."""
+        nonlocal buf, rows
+        if rows == 0:
+            return
+        full = buf[:rows]
+        block = {name: full[:, i] for i, name in enumerate(names)}
+        buf, rows = np.empty((BLOCK_ROWS, width)), 0
+        summary(block)
+        if kept is not None:
+            kept.append(full)
+        if sink is not None:
+            try:
+                sink(block)
+            except Exception as exc:
+                t0 = float(full[0, 0])
+                raise OutputError(
+                    f"writing the outputs failed (block from t = {t0:.3f} s): "
+                    f"{type(exc).__name__}: {exc}"
+                ) from exc
+
+    def result(steps: int) -> RunResult:
+        columns = None
+        if kept is not None:
+            table = np.concatenate(kept) if kept else np.empty((0, width))
+            columns = {name: table[:, i] for i, name in enumerate(names)}
+        return RunResult(
+            scenario=scenario,
+            columns=columns,
+            steps=steps,
+            status=status,
+            message=message,
+            wall_time=time.perf_counter() - wall0,
+            limit_time=(over_u * dt, over_r * dt),
+            total_variation=(tv_u, tv_r),
+            summary=summary,
+        )
 
     k = 0
-    with plant:
-        for k in range(n_steps):
-            t = k * dt
-            meas = plant.state
-            x, y, psi, u, v, r = meas
-            if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT):  # also catches NaN
-                status = "diverged"
-                message = (
-                    f"state ran away at t = {t:.3f} s (u, v, r = {u:.3g}, {v:.3g}, {r:.3g}); "
-                    "likely cause: gains or timestep outside the stable range"
-                )
-                break
-            ref = trajectory.sample(t)
-            disturbance.hold(t)
-            command, cstate, info = step_controller(meas, ref, cstate, params, dt)
-            tau_u, tau_r = command
-            if limits is not None:
-                tau_u = min(max(tau_u, -limits[0]), limits[0])
-                tau_r = min(max(tau_r, -limits[1]), limits[1])
-            plant.set_input(tau_u, tau_r)
-            # per-step metrics: time above the limits, total variation (chattering)
-            if abs(tau_u) > u_max:
-                over_u += 1
-            if abs(tau_r) > r_max:
-                over_r += 1
-            if prev_u is not None:
-                tv_u += abs(tau_u - prev_u)
-                tv_r += abs(tau_r - prev_r)
-            prev_u, prev_r = tau_u, tau_r
+    t = 0.0
+    try:
+        with plant:
+            for k in range(n_steps):
+                t = k * dt
+                meas = plant.state
+                x, y, psi, u, v, r = meas
+                reset = bad_pos.number + bad_acc.number != warned
+                if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset:
+                    status = "diverged"
+                    message = _divergence_message(t, meas, reset)
+                    break
+                ref = trajectory.sample(t)
+                disturbance.hold(t)
+                command, cstate, info = step_controller(meas, ref, cstate, params, dt)
+                tau_u, tau_r = command
+                if limits is not None:
+                    tau_u = min(max(tau_u, -limits[0]), limits[0])
+                    tau_r = min(max(tau_r, -limits[1]), limits[1])
+                if not (abs(tau_u) < INPUT_LIMIT and abs(tau_r) < INPUT_LIMIT):  # also NaN
+                    status = "diverged"
+                    message = (
+                        f"the controller's command ran away at t = {t:.3f} s (tau_u, tau_r = "
+                        f"{_fmt(tau_u, tau_r)}; state finite); likely cause: controller gains too "
+                        "large for the timestep (its own states advance by forward Euler): "
+                        "lower the gains or simulation.timestep"
+                    )
+                    break
+                plant.set_input(tau_u, tau_r)
+                # per-step metrics: time above the limits, total variation (chattering)
+                if abs(tau_u) > u_max:
+                    over_u += 1
+                if abs(tau_r) > r_max:
+                    over_r += 1
+                if prev_u is not None:
+                    tv_u += abs(tau_u - prev_u)
+                    tv_r += abs(tau_r - prev_r)
+                prev_u, prev_r = tau_u, tau_r
 
-            if k % log_every == 0:
-                c, s = math.cos(psi), math.sin(psi)
-                x_r, y_r = x + ell * c, y + ell * s
-                psi_d = ref.psi_d
-                d1, d2, d3 = disturbance(t, u, v, r)
-                row = [
-                    t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
-                    math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
-                    wrap_angle(psi - psi_d), d1, d2, d3,
-                ]  # fmt: skip
-                if kind == "ct":
-                    dx, dy = delta_from_body(psi, (d1, d2, d3), ell, vehicle)
-                    row += [*info.tau_c, *info.delta_hat, dx, dy]
-                else:
-                    row += [info.S1, info.S2]
-                buf[rows] = row
-                rows += 1
-                if rows - flushed >= BLOCK_ROWS:
-                    flush(rows)
-            if k % check_every == 0:
-                if progress is not None:
+                if k % log_every == 0:
+                    c, s = math.cos(psi), math.sin(psi)
+                    x_r, y_r = x + ell * c, y + ell * s
+                    psi_d = ref.psi_d
+                    d1, d2, d3 = disturbance(t, u, v, r)
+                    row = [
+                        t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
+                        math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
+                        wrap_angle(psi - psi_d), d1, d2, d3,
+                    ]  # fmt: skip
+                    if kind == "ct":
+                        dx, dy = delta_from_body(psi, (d1, d2, d3), ell, vehicle)
+                        row += [*info.tau_c, *info.delta_hat, dx, dy]
+                    else:
+                        row += [info.S1, info.S2]
+                    buf[rows] = row
+                    rows += 1
+                    if rows == BLOCK_ROWS:
+                        flush()
+                if progress is not None and k % report_every == 0:
                     progress(t)
-                if stop is not None and stop():
+                if stop is not None and k % poll_every == 0 and stop():
                     status, message = "interrupted", f"interrupted at t = {t:.3f} s"
                     break
-            mj_step(model, data)
-        else:
-            k = n_steps
-    flush(rows)
-    wall = time.perf_counter() - wall0
-    return RunResult(
-        scenario=scenario,
-        columns={name: buf[:rows, i] for i, name in enumerate(names)},
-        steps=k,
-        status=status,
-        message=message,
-        wall_time=wall,
-        limit_time=(over_u * dt, over_r * dt),
-        total_variation=(tv_u, tv_r),
+                mj_step(model, data)
+            else:
+                k = n_steps
+    except OutputError:
+        raise
+    except Exception as exc:
+        status = "error"
+        detail = str(exc) if isinstance(exc, CallbackError) else f"{type(exc).__name__}: {exc}"
+        message = f"simulation failed at t = {t:.3f} s: {detail}"
+        flush()  # what was simulated up to the failure
+        raise SimulationError(message, result(k)) from exc
+    flush()
+    return result(k)
+
+
+def _divergence_message(t: float, meas, unstable: bool) -> str:
+    u, v, r = meas[3:]
+    what = (
+        "MuJoCo found the position or acceleration unstable (Nan, Inf or huge) and reset it"
+        if unstable
+        else "the state became non-finite"
+        if not all(math.isfinite(q) for q in meas)
+        else f"the state ran away (|u| + |v| + |r| >= {SPEED_LIMIT:g})"
     )
+    cause = (
+        "the initial velocity (initial.velocity) is beyond the limit"
+        if t == 0.0
+        else "controller gains, vehicle coefficients or the timestep outside the stable range"
+    )
+    return f"{what} at t = {t:.3f} s (u, v, r = {_fmt(u, v, r)}); likely cause: {cause}"

@@ -147,3 +147,8 @@ def test_console_script_entry_point_runs(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert "outputs in" in proc.stdout
+
+
+def test_sweep_is_a_subcommand(capsys):
+    assert main(["sweep", "roa", "--dry-run"]) == 0
+    assert "300 runs" in capsys.readouterr().out
