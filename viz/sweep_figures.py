@@ -154,7 +154,6 @@ def _curves(group: Mapping, axis: Mapping, rows: Sequence[Mapping], metrics, out
         )
         ax.fill_between(x_arr, m - s, m + s, color="C0", alpha=0.3, lw=0, label="mean +- std")
         ax.plot(x_arr, m, "o-", color="C0", ms=4, lw=1.5, label="mean")
-        top = ax.get_xaxis_transform()
         failed = [(x, sum(r.get(key) == x and r["status"] != "ok" for r in rows)) for x in xs]
         nan_ok = [
             (
@@ -166,53 +165,8 @@ def _curves(group: Mapping, axis: Mapping, rows: Sequence[Mapping], metrics, out
             )
             for x in xs
         ]
-        fx = [x for x, n in failed if n]
-        if fx:
-            ax.plot(
-                fx,
-                [0.95] * len(fx),
-                "x",
-                color="#d62728",
-                ms=8,
-                mew=2,
-                transform=top,
-                label="diverged / error",
-                clip_on=False,
-            )
-            for x, n in failed:
-                if n:
-                    ax.annotate(
-                        str(n),
-                        (x, 0.95),
-                        xycoords=top,
-                        xytext=(4, -10),
-                        textcoords="offset points",
-                        color="#d62728",
-                        fontsize=7,
-                    )
-        nx = [x for x, n in nan_ok if n]
-        if nx:
-            ax.plot(
-                nx,
-                [0.88] * len(nx),
-                "^",
-                color="#777777",
-                ms=6,
-                transform=top,
-                label="n/a (e.g. never settled)",
-                clip_on=False,
-            )
-            for x, n in nan_ok:
-                if n:
-                    ax.annotate(
-                        str(n),
-                        (x, 0.88),
-                        xycoords=top,
-                        xytext=(4, -10),
-                        textcoords="offset points",
-                        color="#555555",
-                        fontsize=7,
-                    )
+        _count_marks(ax, failed, 0.95, "x", "#d62728", "diverged / error", ms=8, mew=2)
+        _count_marks(ax, nan_ok, 0.88, "^", "#777777", "n/a (e.g. never settled)", ms=6)
         if axis.get("nominal") is not None:
             ax.axvline(axis["nominal"], color="k", ls=":", lw=1, label="base value")
         if axis.get("scale") == "log":
@@ -377,3 +331,17 @@ def _spread(groups, metrics, path: Path) -> Path:
     fig.suptitle("spread over noise seeds (box: quartiles, whiskers: 5-95 %)")
     fig.tight_layout(rect=(0, 0, 1, 0.96))
     return _save(fig, path)
+
+
+def _count_marks(ax, counts, y: float, marker: str, color: str, label: str, **style) -> None:
+    """Mark each x with a nonzero count at height y (axes fraction) and write the count."""
+    xs = [x for x, n in counts if n]
+    if not xs:
+        return
+    top = ax.get_xaxis_transform()
+    ax.plot(xs, [y] * len(xs), marker, color=color, transform=top, label=label, clip_on=False,
+            **style)  # fmt: skip
+    for x, n in counts:
+        if n:
+            ax.annotate(str(n), (x, y), xycoords=top, xytext=(4, -10),
+                        textcoords="offset points", color=color, fontsize=7)  # fmt: skip
