@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 from auv_mj.params import REMUS100, VehicleParams
 from auv_mj.trajectories import Reference
+from controllers import observer
+from controllers.saturation import sigma
 from controllers.transform import transform
 
 Vec2 = tuple[float, float]
@@ -124,8 +126,7 @@ def output(state: CTState, params: CTParams) -> Vec2:
 
     Depends on the own state only, not directly on the measurement.
     """
-    tu, tr = params.tau_u_max, params.tau_r_max
-    return tu * math.tanh(state.tau_cu / tu), tr * math.tanh(state.tau_cr / tr)
+    return sigma(state.tau_cu, params.tau_u_max), sigma(state.tau_cr, params.tau_r_max)
 
 
 def _evaluate(
@@ -151,10 +152,8 @@ def _evaluate(
     a, b = tau_u / m11, ell * tau_r / m33
     gsx, gsy = a * c - b * s, a * s + b * c  # g(psi) sigma(tau_c), eq. (14)
 
-    dhx = xi_x + K1 * xr_dot  # eq. (15)
-    dhy = xi_y + K1 * yr_dot
-    xi_dx = -K1 * (phi_x + gsx + dhx)  # eq. (15)
-    xi_dy = -K1 * (phi_y + gsy + dhy)
+    dhx, dhy = observer.estimate((xi_x, xi_y), (xr_dot, yr_dot), K1)  # eq. (15)
+    xi_dx, xi_dy = observer.rate((dhx, dhy), (phi_x, phi_y), (gsx, gsy), K1)
 
     dx, dy = (dhx, dhy) if delta is None else delta  # eq. (26) uses Delta_hat, (21) Delta
     wx = params.K3 * Sx + phi_x + dx + gsx - xd_ddot + K2 * e2dx  # eq. (21)/(26)

@@ -23,11 +23,17 @@ def estimate(xi: Vec2, eta2: Vec2, K1: float) -> Vec2:
     return xi[0] + K1 * eta2[0], xi[1] + K1 * eta2[1]
 
 
+def rate(delta_hat: Vec2, phi: Vec2, g_tau: Vec2, K1: float) -> Vec2:
+    """xi' of eq. (15) from the current estimate Delta_hat, m/s^3."""
+    return (
+        -K1 * (phi[0] + g_tau[0] + delta_hat[0]),
+        -K1 * (phi[1] + g_tau[1] + delta_hat[1]),
+    )
+
+
 def xi_dot(xi: Vec2, eta2: Vec2, phi: Vec2, g_tau: Vec2, K1: float) -> Vec2:
     """xi' of eq. (15), m/s^3."""
-    dhx = xi[0] + K1 * eta2[0]
-    dhy = xi[1] + K1 * eta2[1]
-    return -K1 * (phi[0] + g_tau[0] + dhx), -K1 * (phi[1] + g_tau[1] + dhy)
+    return rate(estimate(xi, eta2, K1), phi, g_tau, K1)
 
 
 def initial_xi(eta2_0: Vec2 | None = None, delta_hat_0: Vec2 = (0.0, 0.0), K1: float = 0.0) -> Vec2:
