@@ -102,6 +102,23 @@ def settling_time(t: np.ndarray, err: np.ndarray, threshold: float) -> float | N
     return float(t[above[-1] + 1])
 
 
+MODE_BAND = (5.0, 15.0)  # rad/s: where Case 1's lightly damped ~9.3 rad/s closed-loop mode lies
+
+
+def mode_amplitude(t: np.ndarray, y: np.ndarray, window: float = 100.0) -> float:
+    """Largest amplitude of ``y`` (cubic trend removed, Hann window) in :data:`MODE_BAND` over
+    the last ``window`` s of uniformly sampled ``(t, y)``: the sustained part of the closed
+    loop's lightly damped fast mode (``docs/performance.md``). Calm runs give < 1e-4 N m for
+    tau_r, a sustained limit cycle > 0.01 N m."""
+    last = t >= t[-1] - window
+    tt, yy = t[last], y[last]
+    yy = yy - np.polyval(np.polyfit(tt, yy, 3), tt)
+    spectrum = np.abs(np.fft.rfft(yy * np.hanning(yy.size))) * 4.0 / yy.size
+    omega = 2.0 * np.pi * np.fft.rfftfreq(yy.size, tt[1] - tt[0])
+    band = (omega > MODE_BAND[0]) & (omega < MODE_BAND[1])
+    return float(np.max(spectrum[band])) if band.any() else math.nan
+
+
 class _Settling:
     """:func:`settling_time` of a series that arrives in blocks, in O(1) memory."""
 

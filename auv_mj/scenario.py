@@ -67,7 +67,7 @@ DEFAULTS: dict[str, Any] = {
         f.name: list(f.default) if isinstance(f.default, tuple) else f.default
         for f in fields(DisturbanceParams)
     },
-    "simulation": {"timestep": 0.01, "integrator": "rk4", "log_interval": 0.05},
+    "simulation": {"timestep": 0.005, "integrator": "euler", "log_interval": 0.05},
     "vehicle": {f.name: f.default for f in fields(VehicleParams)},
 }
 """Every key a scenario may hold, with its default (the paper's Case 1 where it has one)."""

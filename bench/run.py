@@ -60,6 +60,7 @@ import scipy
 
 from auv_mj import callbacks, cli
 from auv_mj.disturbances import Disturbance
+from auv_mj.outputs import mode_amplitude
 from auv_mj.plant import Plant
 from auv_mj.reference import closed_loop_ct
 from auv_mj.scenario import Scenario, load_table, resolve
@@ -89,7 +90,6 @@ QUICK_STUDY = [("rk4", 0.01), ("rk4", 0.02), ("euler", 0.01)]
 MODE_DTS = (0.004, 0.005, 0.0055, 0.006, 0.008, 0.01, 0.02)
 MODE_MAP = [(integrator, dt) for integrator in ("rk4", "euler") for dt in MODE_DTS]
 QUICK_MODE_MAP = [("rk4", 0.005), ("rk4", 0.01)]
-MODE_BAND = (5.0, 15.0)  # rad/s: where the closed loop's lightly damped 9.3 rad/s mode lies
 MODE_SUSTAINED = 0.01  # N m: tau_r amplitude in that band, last 100 s; calm runs stay < 1e-4
 
 
@@ -328,18 +328,6 @@ def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]
 
 
 # --- accuracy versus cost -----------------------------------------------------------------------
-
-
-def mode_amplitude(t: np.ndarray, y: np.ndarray, window: float = 100.0) -> float:
-    """Largest amplitude of ``y`` (cubic trend removed, Hann window) in MODE_BAND over the last
-    ``window`` s: the sustained part of the closed loop's lightly damped fast mode."""
-    last = t >= t[-1] - window
-    tt, yy = t[last], y[last]
-    yy = yy - np.polyval(np.polyfit(tt, yy, 3), tt)
-    spectrum = np.abs(np.fft.rfft(yy * np.hanning(yy.size))) * 4.0 / yy.size
-    omega = 2.0 * np.pi * np.fft.rfftfreq(yy.size, tt[1] - tt[0])
-    band = (omega > MODE_BAND[0]) & (omega < MODE_BAND[1])
-    return float(np.max(spectrum[band])) if band.any() else math.nan
 
 
 @dataclass

@@ -12,7 +12,7 @@ import pytest
 
 from auv_mj import outputs
 from auv_mj.cli import main
-from auv_mj.scenario import builtin_names
+from auv_mj.scenario import DEFAULTS, builtin_names
 
 SHORT = ["--set", "t_end=20.0", "--quiet", "--no-record"]
 
@@ -44,7 +44,9 @@ def test_run_writes_every_output_and_a_reproducible_scenario(tmp_path, capsys):
     assert np.allclose(series["x_r"], series["x"] + 0.35 * np.cos(series["psi"]))
 
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["status"] == "ok" and metrics["steps"] == 2000
+    assert metrics["status"] == "ok" and metrics["steps"] == round(
+        20.0 / DEFAULTS["simulation"]["timestep"]
+    )
     for key in (
         "eta_e1",
         "eta_e2",

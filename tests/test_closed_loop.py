@@ -1,6 +1,7 @@
 """The paper's four cases on the MuJoCo plant: the claims of Section 6 as numbers.
 
-Every run here is a full case at the default settings (RK4, 10 ms, logging at 20 Hz).
+Every run here is a full case at the default settings (`DEFAULTS["simulation"]`: MuJoCo Euler at
+5 ms, logging at 20 Hz).
 """
 
 from __future__ import annotations
@@ -12,8 +13,10 @@ import pytest
 
 from auv_mj import outputs
 from auv_mj.reference import closed_loop_ct
-from auv_mj.scenario import load_table, resolve
+from auv_mj.scenario import DEFAULTS, load_table, resolve
 from auv_mj.simulation import columns_for, run
+
+DT = DEFAULTS["simulation"]["timestep"]
 
 
 @functools.cache
@@ -104,7 +107,7 @@ def case_columns_60s():
 
 
 def test_mujoco_closed_loop_matches_the_analytic_closed_loop():
-    # The stepped loop (controller sampled every 10 ms, plant by MuJoCo RK4) against the same
+    # The stepped loop (controller sampled every step, plant by MuJoCo) against the same
     # closed loop as one continuous ODE of eqs. (1)-(3) + (15) + (26) solved by SciPy.
     result, _ = case("case1", ("disturbance.noise", False))
     c = result.columns
@@ -112,7 +115,7 @@ def test_mujoco_closed_loop_matches_the_analytic_closed_loop():
     err = np.hypot(c["x"] - ref[:, 0], c["y"] - ref[:, 1])
     assert np.sqrt(np.mean(err**2)) < 0.01
     # the difference is the controller's sampling, first order in dt: 4x smaller dt, ~4x less
-    fine = run(result.scenario.__class__(_with_dt(result.scenario.table, 0.0025)))
+    fine = run(result.scenario.__class__(_with_dt(result.scenario.table, DT / 4)))
     cf = fine.columns
     err_fine = np.hypot(cf["x"] - ref[:, 0], cf["y"] - ref[:, 1])
     ratio = np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(err_fine**2))
@@ -129,8 +132,29 @@ def _with_dt(table: dict, dt: float) -> dict:
 
 def test_default_timestep_matches_a_10x_smaller_one_within_1cm_rms():
     result, _ = case("case1")
-    fine = run(resolve(load_table("case1")[0], [("simulation.timestep", 0.001)]))
+    fine = run(resolve(load_table("case1")[0], [("simulation.timestep", DT / 10)]))
     a, b = result.columns, fine.columns
     assert np.array_equal(a["t"], b["t"])
     rms = np.sqrt(np.mean((a["x"] - b["x"]) ** 2 + (a["y"] - b["y"]) ** 2))
     assert rms < 0.01, rms
+
+
+def test_default_step_is_below_the_fast_modes_limit_cycle_and_10ms_is_not():
+    # Case 1's gains give the sampled loop a lightly damped ~9.3 rad/s mode (docs/performance.md):
+    # at the default step it decays, at 10 ms (either integrator) the controller's sampling
+    # turns it into a sustained tau_r oscillation. Noise off: its broadband input would hide it.
+    result, _ = case("case1", ("disturbance.noise", False))
+    c = result.columns
+    assert outputs.mode_amplitude(c["t"], c["tau_r"]) < 1e-3  # N m; measured ~1e-5
+    for integrator in ("euler", "rk4"):
+        coarse = run(
+            resolve(
+                load_table("case1")[0],
+                [
+                    ("disturbance.noise", False),
+                    ("simulation.timestep", 0.01),
+                    ("simulation.integrator", integrator),
+                ],
+            )
+        ).columns
+        assert outputs.mode_amplitude(coarse["t"], coarse["tau_r"]) > 0.5, integrator  # ~3 N m

@@ -29,6 +29,7 @@ import io
 import json
 import math
 import os
+import re
 import select
 import shutil
 import signal
@@ -50,6 +51,15 @@ from auv_mj.scenario import DEFAULTS, ScenarioError, load_table, resolve
 
 ROOT = Path(__file__).resolve().parents[1]
 QUIET = ["--quiet", "--no-record"]
+DT = DEFAULTS["simulation"]["timestep"]  # the default step; counts below follow from it
+LOG_EVERY = round(DEFAULTS["simulation"]["log_interval"] / DT)
+
+
+def steps_to(t: float) -> int:
+    """Whole default steps completed before the evaluation at time ``t`` (a step's start)."""
+    return math.floor(t / DT + 1e-9)
+
+
 CASE1_10X = 10 * 200.0 * math.pi  # s: ten times Case 1
 
 
@@ -438,7 +448,7 @@ def test_force_replaces_a_previous_runs_outputs_but_keeps_other_files(tmp_path):
     assert (out / "notes.txt").read_text() == "my notes"
     assert (out / "figures" / "my_sketch.svg").is_file()
     assert (out / "figures" / "trajectory.png").is_file()
-    assert metrics_of(out)["steps"] == 50
+    assert metrics_of(out)["steps"] == round(0.5 / DT)
     assert "t_end = 0.5" in (out / "scenario.toml").read_text()
 
 
@@ -504,7 +514,7 @@ def test_a_diverging_run_stops_at_once_keeps_its_outputs_and_exits_3(tmp_path):
     assert m["status"] == "diverged" and "t = " in m["message"]
     assert 0.1 < m["sim_time"] < 1.0  # stopped at once, not at t_end
     series = outputs.read_csv(out / "timeseries.csv")
-    assert series["t"][-1] <= m["sim_time"] and series["t"].size == m["steps"] // 5 + 1
+    assert series["t"][-1] <= m["sim_time"] and series["t"].size == m["steps"] // LOG_EVERY + 1
     assert np.all(np.isfinite(series["u"])) and series["u"][-1] > 10.0
     assert (out / "figures" / "velocities.png").is_file()
     proc = rerun_verify(out / "recording.rrd", tmp_path / "rerun_home")
@@ -532,9 +542,13 @@ def test_a_controller_whose_states_blow_up_is_diverged_not_a_hang(tmp_path):
 
 
 def test_a_non_finite_state_is_diverged_and_keeps_the_finite_part(tmp_path, monkeypatch):
+    # RK4 at 10 ms, pinned: the nan enters at a mid-step stage (0.505 s) and MuJoCo's RK4 hands
+    # back a non-finite state at the step's end (its Euler step resets instead: next test)
     monkeypatch.setattr(simulation, "Disturbance", _fake_disturbance(math.nan))
     out = tmp_path / "nan"
-    status, _, stderr = run_cli(["run", "case1", "--out", str(out), *QUIET, "--set", "t_end=5"])
+    args = ["run", "case1", "--out", str(out), *QUIET, "--set", "t_end=5"]
+    args += ["--set", "simulation.integrator=rk4", "--set", "simulation.timestep=0.01"]
+    status, _, stderr = run_cli(args)
     assert status == 3 and "the state became non-finite at t = 0.510 s" in one_line(stderr)
     m = metrics_of(out)
     assert m["status"] == "diverged" and m["steps"] == 51  # nan entered at 0.505 s, step 50
@@ -549,7 +563,7 @@ def test_mujocos_silent_reset_after_an_unstable_acceleration_is_diverged(monkeyp
     result = simulation.run(scenario)
     assert result.status == "diverged" and "MuJoCo found" in result.message
     assert "reset it" in result.message
-    assert result.steps == 52
+    assert result.steps == steps_to(0.5) + 2  # huge at the step after 0.5 s, reset in the next
 
 
 def test_stop_is_polled_often_whatever_the_length_of_the_run():
@@ -638,7 +652,7 @@ def test_a_signal_finishes_every_file_with_status_interrupted(signalled_runs, na
     assert m["status"] == "interrupted" and m["message"].startswith("interrupted at t = ")
     assert 0.0 < m["sim_time"] < CASE1_10X
     series = outputs.read_csv(out / "timeseries.csv")  # whole rows, up to the stop
-    assert series["t"].size == m["steps"] // 5 + 1 and series["t"][-1] == m["sim_time"]
+    assert series["t"].size == m["steps"] // LOG_EVERY + 1 and series["t"][-1] == m["sim_time"]
     assert (out / "figures" / "trajectory.png").is_file()
     proc = rerun_verify(out / "recording.rrd", tmp_path / "rerun_home")
     assert proc.returncode == 0, proc.stderr
@@ -685,14 +699,16 @@ def test_an_exception_in_the_callback_is_one_line_keeps_the_run_and_the_next_run
     assert mujoco.get_mjcb_control() is None and not callbacks.installed()
     # what was simulated is kept, every file finished, status "error"
     m = metrics_of(out)
-    assert m["status"] == "error" and m["steps"] == 50 and "mjcb_control" in m["message"]
+    assert (
+        m["status"] == "error" and m["steps"] == steps_to(0.505) and "mjcb_control" in m["message"]
+    )
     assert outputs.read_csv(out / "timeseries.csv")["t"][-1] == 0.5
     assert (out / "recording.rrd").is_file() and not list(out.glob("*.partial"))
 
     monkeypatch.undo()
     again = tmp_path / "again"
     status, _, _ = run_cli(["run", "case1", "--out", str(again), *QUIET, "--set", "t_end=5"])
-    assert status == 0 and metrics_of(again)["steps"] == 500
+    assert status == 0 and metrics_of(again)["steps"] == round(5.0 / DT)
     reference = simulation.run(resolve(load_table("case1")[0], [("t_end", 5.0)]))
     assert (
         outputs.read_csv(again / "timeseries.csv")["x"].tolist() == reference.columns["x"].tolist()
@@ -702,10 +718,12 @@ def test_an_exception_in_the_callback_is_one_line_keeps_the_run_and_the_next_run
 def test_simulation_run_raises_simulation_error_with_the_partial_result(monkeypatch):
     monkeypatch.setattr(simulation, "Disturbance", _fake_disturbance(None, after=0.2))
     blocks = []
-    with pytest.raises(simulation.SimulationError, match=r"at t = 0\.200 s.*mjcb_control") as info:
+    failed_step = steps_to(0.205)  # first evaluation after 0.2 s: 0.205 s (a stage or a step)
+    at = re.escape(f"at t = {failed_step * DT:.3f} s") + ".*mjcb_control"
+    with pytest.raises(simulation.SimulationError, match=at) as info:
         simulation.run(resolve(load_table("case1")[0], [("t_end", 5.0)]), sink=blocks.append)
     result = info.value.result
-    assert result.status == "error" and result.steps == 20
+    assert result.status == "error" and result.steps == failed_step
     assert np.concatenate([b["t"] for b in blocks]) == pytest.approx([0.0, 0.05, 0.1, 0.15, 0.2])
     assert isinstance(info.value.__cause__, callbacks.CallbackError)
     assert mujoco.get_mjcb_control() is None

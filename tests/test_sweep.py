@@ -17,7 +17,10 @@ from pathlib import Path
 import pytest
 
 from auv_mj import sweep
+from auv_mj.scenario import DEFAULTS
 from auv_mj.sweep import TIMING_COLUMNS, main, read_csv_rows
+
+DT = DEFAULTS["simulation"]["timestep"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -64,7 +67,7 @@ def test_small_grid_twice_gives_identical_tables_and_a_rerun_skips(tmp_path, cap
         ("0.3", "1"), ("0.3", "2"), ("0.35", "1"), ("0.35", "2"),
     ]  # fmt: skip
     assert len({r["run_id"] for r in rows}) == 4
-    assert all(r["status"] == "ok" and r["steps"] == "1200" for r in rows)
+    assert all(r["status"] == "ok" and r["steps"] == str(round(12.0 / DT)) for r in rows)
     # every metric of metrics.json, flattened; the noise seed changes the result
     columns = read_csv_rows(a / "results.csv")[0]
     for col in ("eta_e1_mean", "eta_e2_max", "do_rms_error_x_last", "window_1", "wall_time"):
@@ -206,7 +209,7 @@ def test_a_run_that_diverges_is_recorded_and_the_sweep_goes_on(tmp_path):
     rows = read_csv_rows(out / "results.csv")
     assert [r["status"] for r in rows] == ["ok", "diverged", "ok"]
     assert "ran away" in rows[1]["message"] and rows[1]["outcome"] == "diverged"
-    assert float(rows[1]["sim_time"]) < 1.0 and rows[2]["steps"] == "1000"
+    assert float(rows[1]["sim_time"]) < 1.0 and rows[2]["steps"] == str(round(10.0 / DT))
 
 
 def test_a_run_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
