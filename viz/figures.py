@@ -28,13 +28,14 @@ Figures
 
 Decimation
 ----------
-A run has ~60k samples (dt = 0.01 s over 200 pi s); drawing every one is slow and pointless at
-~900 px of plot width. Each curve is drawn through :func:`minmax_indices`: the series is cut
-into ``max_points // 2`` consecutive bins and, in every bin, the samples holding the bin's
-minimum and maximum are kept (in time order, plus the first and last sample). The envelope of
-the signal is therefore exact to the bin width (< 1 px): the sign() chattering of the SMC
-inputs stays a solid band of the right height, and a one-sample spike is never dropped, which
-plain striding (``y[::k]``) cannot promise. NaN samples are ignored when picking extremes.
+A run has 12,566 samples at the default 20 Hz over 200 pi s (125,664 if logged every 5 ms step);
+drawing every one is slow and pointless at ~900 px of plot width. Each curve is drawn through
+:func:`minmax_indices`: the series is cut into ``max_points // 2`` consecutive bins and, in
+every bin, the samples holding the bin's minimum and maximum are kept (in time order, plus the
+first and last sample). The envelope of the signal is therefore exact to the bin width (< 1 px):
+the sign() chattering of the SMC inputs stays a solid band of the right height, and a one-sample
+spike is never dropped, which plain striding (``y[::k]``) cannot promise. NaN samples are
+ignored when picking extremes.
 """
 
 from __future__ import annotations
