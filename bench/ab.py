@@ -3,11 +3,14 @@
     python bench/ab.py [REPS]                          # this tree
     PYTHONPATH=/path/to/other/checkout python bench/ab.py [REPS]   # another tree
 
-Times 10,000 RK4 steps of: bare ``mj_step`` (floor), the plant with its hydrodynamics
-callback, the plant with the eq. (40) disturbance, and the closed loop (``simulation.run``,
-no sink), interleaved for REPS repetitions (default 9), in process CPU time, which a busy
-machine disturbs less than wall time. Prints the median and minimum per step and the ratio to
-the floor. Uses only the public API, so it runs unchanged against older trees.
+Times 10,000 RK4 steps of 10 ms (the MJCF's own setting, ``Plant.load()``) of: bare ``mj_step``
+(floor), the plant with its hydrodynamics callback, the plant with the eq. (40) disturbance,
+and the closed loop (``simulation.run``, no sink) pinned to the same RK4 at 10 ms, so every row
+is per the same step (the closed-loop default is Euler at 5 ms since commit 79f39fe; the
+per-step cost of the default is in ``bench/run.py``). Interleaved for
+REPS repetitions (default 9), in process CPU time, which a busy machine disturbs less than wall
+time. Prints the median and minimum per step and the ratio to the floor. Uses only the public
+API, so it runs unchanged against older trees.
 """
 
 from __future__ import annotations
@@ -52,7 +55,8 @@ def plant(sc, disturbed: bool) -> float:
 
 
 def closed(sc) -> float:
-    s = resolve(load_table("case1")[0], [("t_end", N * 0.01)])
+    over = [("t_end", N * 0.01), ("simulation.integrator", "rk4"), ("simulation.timestep", 0.01)]
+    s = resolve(load_table("case1")[0], over)
     t0 = time.process_time()
     run(s)
     return time.process_time() - t0

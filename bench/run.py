@@ -11,15 +11,19 @@ the study and the plot into ``docs/performance.md`` and ``docs/figures/accuracy_
 (or beside ``--doc``). ``--quick`` runs a 20 s Case 1 with one repetition and a small study,
 to check that the script works (its numbers mean little). No test depends on these timings.
 
-Rows (Case 1: 628.3 s simulated in 62,832 steps of 10 ms):
+Every row runs Case 1 (628.3 s simulated) at the default step and integrator, read from
+``auv_mj.scenario.DEFAULTS["simulation"]`` (MuJoCo Euler at 5 ms, 125,664 steps, since commit
+79f39fe; RK4 at 10 ms before), so the page stays true for whatever the default is:
 
-- floor: bare ``mj_step`` on the same model, no callback, RK4 (the default) and Euler;
-- floor + empty callback: the same with a do-nothing Python ``mjcb_control``, the cost of
-  MuJoCo's Python callback itself (called once per stage, four times per RK4 step);
+- floor: bare ``mj_step`` on the same model for the same steps, no callback, with the default
+  integrator (every "x floor" ratio refers to it) and, for context, the other one;
+- floor + empty callback: the same with a do-nothing Python ``mjcb_control`` and the default
+  integrator, the cost of MuJoCo's Python callback itself (called once per evaluation of the
+  model: once per Euler step, four times per RK4 step);
 - plant: the hydrodynamics callback, constant input, no controller; without and with the
   eq. (40) disturbance (its noise latched every step, as the runner does);
 - closed loop: ``auv_mj.simulation.run`` with no sink (CT controller, state, trajectory,
-  per-step metrics, 20 Hz logging into memory);
+  per-step metrics, logging into memory);
 - full run: ``auv_mj.cli.main(["run", "case1", ...])`` in-process: outputs, figures and the
   Rerun recording included; startup (a fresh interpreter importing what ``auv-mj run`` loads)
   is timed separately in a subprocess;
@@ -28,6 +32,10 @@ Rows (Case 1: 628.3 s simulated in 62,832 steps of 10 ms):
   accurate than the default MuJoCo run (the study shows by how much);
 - the closed loop and the reference again with the noise off, where SciPy need not restart
   at every noise sample.
+
+The study and the fast-mode map always include the default and the former default (RK4 at
+10 ms), and the page's prose about them (where the default sits on the curve, whether its
+fast mode is calm) is computed from what they measure.
 """
 
 from __future__ import annotations
@@ -40,10 +48,12 @@ import math
 import os
 import platform
 import random
+import re
 import statistics
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -63,7 +73,7 @@ from auv_mj.disturbances import Disturbance
 from auv_mj.outputs import mode_amplitude
 from auv_mj.plant import Plant
 from auv_mj.reference import closed_loop_ct
-from auv_mj.scenario import Scenario, load_table, resolve
+from auv_mj.scenario import DEFAULTS, Scenario, load_table, resolve
 from auv_mj.simulation import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,26 +85,76 @@ PLANT_TARGET = 2.5  # plant step / floor step
 FULL_TARGET = 4.0  # full run / floor time for the same steps
 RTF_TARGET = 300.0  # full run real-time factor
 REF_TARGET = 5.0  # reference time / full run time
+# The callback body's parts, per call, by ablation (measured once, not rerun here):
+PIECES_US = 1.3  # mj_fwdActuation ~0.3, planar_force ~0.6, the three force arrays ~0.4
+SOLVE_US = 1.0  # the solve's ~30 float operations in CPython
 
 SCIPY_TOL = 1e-3  # the reference's tolerance in the table: its cheapest (see the study)
 CONVERGED_TOL = 1e-10  # the study's converged run
 STUDY_LOG = 0.1  # s: log interval of every study run (a multiple of every dt studied)
+# The default step, from which every row and every statement about "the default" follows.
+DEFAULT_SIM = DEFAULTS["simulation"]
+DEFAULT = (DEFAULT_SIM["integrator"], DEFAULT_SIM["timestep"])
+LOG_HZ = f"{1 / DEFAULT_SIM['log_interval']:g} Hz"  # the default log rate
+# The default until commit 79f39fe, kept in the study and the mode map for the page's history.
+FORMER_DEFAULT = ("rk4", 0.01)
+NAMES = {"euler": "Euler", "rk4": "RK4"}
+EVALUATIONS = {"euler": 1, "rk4": 4}  # evaluations of the model (mjcb_control calls) per mj_step
+PVS_DT = 0.02  # s: the step of Fossen's Python Vehicle Simulator (50 Hz, forward Euler)
+PVS_RTF = 72.0  # its real-time factor for `remus100` on this machine (NOTES, not rerun here)
+PVS_US = 275.0  # us per PVS step (NOTES, not rerun here)
 # (integrator, timestep s): every dt divides the noise sample time 0.1 s, so the held noise
-# is the same sequence at every dt and the study compares discretisation alone.
+# is the same sequence at every dt and the study compares discretisation alone. Both grids
+# get the default and the former default added (with_defaults) if they lack them.
 STUDY = [("rk4", dt) for dt in (0.0025, 0.005, 0.01, 0.02)] + [
     ("euler", dt) for dt in (0.002, 0.0025, 0.004, 0.005, 0.01, 0.02)
 ]
-QUICK_STUDY = [("rk4", 0.01), ("rk4", 0.02), ("euler", 0.01)]
+QUICK_STUDY = [("euler", 0.004), ("euler", 0.01), ("rk4", 0.02)]
 # The fast-mode map runs with the noise off (the held noise puts broadband content into tau_r
 # that hides the mode) and logs every step.
 MODE_DTS = (0.004, 0.005, 0.0055, 0.006, 0.008, 0.01, 0.02)
 MODE_MAP = [(integrator, dt) for integrator in ("rk4", "euler") for dt in MODE_DTS]
-QUICK_MODE_MAP = [("rk4", 0.005), ("rk4", 0.01)]
+QUICK_MODE_MAP = [("euler", 0.01)]
 MODE_SUSTAINED = 0.01  # N m: tau_r amplitude in that band, last 100 s; calm runs stay < 1e-4
 
 
 def case1(*overrides: tuple[str, object]) -> Scenario:
-    return resolve(load_table("case1")[0], list(overrides))
+    sc = resolve(load_table("case1")[0], list(overrides))
+    if sc.table["simulation"] != DEFAULT_SIM:
+        raise RuntimeError("case1 sets its own [simulation]; this page measures the default")
+    return sc
+
+
+def setting(integrator: str, dt: float) -> str:
+    """'Euler at 5 ms'."""
+    return f"{NAMES.get(integrator, integrator)} at {dt * 1e3:g} ms"
+
+
+WORDS = {1: "one", 2: "two", 3: "three", 4: "four", 8: "eight"}
+
+
+def count(n: float, noun: str) -> str:
+    """'one evaluation', 'four evaluations'."""
+    return f"{WORDS.get(n, f'{n:g}')} {noun}" + ("" if n == 1 else "s")
+
+
+def times(n: int) -> str:
+    """'once', 'twice', 'four times'."""
+    return {1: "once", 2: "twice"}.get(n) or f"{WORDS.get(n, str(n))} times"
+
+
+def with_defaults(grid: list[tuple[str, float]]) -> list[tuple[str, float]]:
+    """The grid with the default and the former default added, if it lacks them."""
+    out = list(grid)
+    for want in (DEFAULT, FORMER_DEFAULT):
+        if not any(i == want[0] and math.isclose(dt, want[1]) for i, dt in out):
+            out.append(want)
+    return out
+
+
+def find(points, integrator: str, dt: float):
+    """The study or mode-map point at (integrator, dt), or None."""
+    return next((p for p in points if p.integrator == integrator and math.isclose(p.dt, dt)), None)
 
 
 # --- the rows ---------------------------------------------------------------------------------
@@ -257,7 +317,7 @@ class Row:
     measure: Callable[[], float]
     steps: int | None  # None: not a stepping row (startup)
     walls: list[float] = field(default_factory=list)
-    ratios: list[float] = field(default_factory=list)  # to the RK4 floor of the same rep
+    ratios: list[float] = field(default_factory=list)  # to the floor of the same rep
 
     @property
     def wall(self) -> float:
@@ -271,21 +331,48 @@ class Row:
         return wall / self.steps * 1e6 if self.steps else math.nan
 
 
+def floor_rows(sc: Scenario, n: int) -> list[Row]:
+    """The floor with the default integrator (key "floor": every ratio refers to it), the other
+    integrators' floors for context, and the default's floor with an empty callback."""
+    default = sc.integrator
+    rows = [
+        Row(
+            "floor",
+            f"floor: bare `mj_step`, {NAMES[default]} (default)",
+            lambda: time_floor(sc, n, default),
+            n,
+        )
+    ]
+    for other in sorted(set(EVALUATIONS) - {default}):
+        rows.append(
+            Row(
+                f"floor_{other}",
+                f"floor: bare `mj_step`, {NAMES[other]}",
+                lambda other=other: time_floor(sc, n, other),
+                n,
+            )
+        )
+    rows.append(
+        Row(
+            "empty_cb",
+            f"floor + empty Python callback, {NAMES[default]} "
+            f"({count(EVALUATIONS[default], 'call')} per step)",
+            lambda: time_floor(sc, n, default, empty_callback=True),
+            n,
+        )
+    )
+    return rows
+
+
 def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]:
     n = round(sc.t_end / sc.timestep)
     no_noise = resolve(sc.table, [("disturbance.noise", False)])
     full_args = ["--set", f"t_end={sc.t_end!r}"] if quick else []
+    name = NAMES[sc.integrator]
     rows = [
-        Row("floor", "floor: bare `mj_step`, RK4", lambda: time_floor(sc, n, "rk4"), n),
-        Row("floor_euler", "floor: bare `mj_step`, Euler", lambda: time_floor(sc, n, "euler"), n),
-        Row(
-            "empty_cb",
-            "floor + empty Python callback, RK4",
-            lambda: time_floor(sc, n, "rk4", empty_callback=True),
-            n,
-        ),
-        Row("plant", "plant: hydrodynamics callback", lambda: time_plant(sc, n, False), n),
-        Row("plant_d", "plant + eq. (40) disturbance", lambda: time_plant(sc, n, True), n),
+        *floor_rows(sc, n),
+        Row("plant", f"plant: hydrodynamics callback, {name}", lambda: time_plant(sc, n, False), n),
+        Row("plant_d", f"plant + eq. (40) disturbance, {name}", lambda: time_plant(sc, n, True), n),
         Row("closed", "closed loop: `simulation.run`, no sink", lambda: time_closed_loop(sc), n),
         Row("full", "full run: `auv-mj run case1` in-process", lambda: time_full_run(full_args), n),
         Row(
@@ -438,8 +525,14 @@ def rms_against(states: np.ndarray, t: np.ndarray, converged: np.ndarray, t_grid
 
 
 def dominating(points: list[Point], default: Point) -> list[Point]:
-    """Points strictly better than ``default``: less error in less wall time."""
+    """Points strictly better than ``default``: less error at less cost."""
     return [p for p in points if p.rms < default.rms and p.wall < default.wall]
+
+
+def pareto_front(points: list[Point]) -> list[Point]:
+    """The good end of the curve: points no other point beats on both error and cost, cheapest
+    first."""
+    return sorted((p for p in points if not dominating(points, p)), key=lambda p: p.wall)
 
 
 def onset(points: list[ModePoint], integrator: str) -> tuple[float | None, float | None]:
@@ -482,8 +575,9 @@ def plot(
     for label, wall, rms in refs:
         ax.plot([wall], [rms], marker="*", markersize=11, linestyle="none", color="tab:green",
                 label=label)  # fmt: skip
+    label = f"default ({setting(default.integrator, default.dt)})"
     ax.plot([default.wall], [default.rms], marker="o", markersize=14, fillstyle="none",
-            color="black", linestyle="none", label="default (RK4, 10 ms)")  # fmt: skip
+            color="black", linestyle="none", label=label)  # fmt: skip
     ax.axhline(0.01, color="grey", linestyle=":", linewidth=1)
     ax.text(0.01, 0.0105, "1 cm", color="grey", fontsize=7, va="bottom",
             transform=ax.get_yaxis_transform())  # fmt: skip
@@ -602,145 +696,97 @@ def verdict(ok: bool) -> str:
     return "**met**" if ok else "**missed**"
 
 
-def report(
-    rows: list[Row],
-    points: list[Point],
-    modes: list[ModePoint],
-    errors: dict[str, float],
-    breakdown: dict[str, float],
-    sim_time: float,
-    meta: dict,
-    figure: str,
-) -> str:
-    r = {row.key: row for row in rows}
-    floor, plant, plant_d, full = r["floor"], r["plant"], r["plant_d"], r["full"]
-    empty = r["empty_cb"]
+def ms(x: float | None) -> str:
+    return "none studied" if x is None else f"{x * 1e3:g} ms"
+
+
+def faster(ratio: float) -> str:
+    """'2.5x faster' for a ratio above 1, '2.0x slower' below."""
+    return f"{ratio:.1f}x faster" if ratio >= 1 else f"{1 / ratio:.1f}x slower"
+
+
+def per_rep_ratio(a: Row, b: Row) -> float:
+    """Median over repetitions of a's wall time over b's in the same repetition."""
+    return statistics.median(x / y for x, y in zip(a.walls, b.walls, strict=True))
+
+
+def diff_us(a: Row, b: Row, scale: float = 1.0) -> float:
+    """Median over repetitions of (a - scale b), per step in us: a difference taken within each
+    repetition, which load drifting between repetitions does not bias."""
+    return statistics.median(
+        (x - scale * y) / a.steps * 1e6 for x, y in zip(a.walls, b.walls, strict=True)
+    )
+
+
+def is_calm(modes: list[ModePoint], integrator: str, dt: float) -> bool:
+    """Whether the fast mode is calm at (integrator, dt): as mapped, if the map has that point;
+    otherwise whether dt is at most the largest calm dt below the onset."""
+    mapped = find(modes, integrator, dt)
+    if mapped is not None:
+        return mapped.mode < MODE_SUSTAINED
+    last_calm, _ = onset(modes, integrator)
+    return last_calm is not None and dt <= last_calm + 1e-12
+
+
+def header_section(r: dict[str, Row], meta: dict) -> str:
+    return f"""# Performance: auv-mj beside the physics floor and its peers
+
+Regenerate everything on this page (table, study, plot) with
+
+    python bench/run.py --write
+
+({meta["elapsed"]:.0f} s for this run; `--reps N` sets the repetitions, default 5). Every row
+below was measured in that one process run, the rows interleaved repetition by repetition in a
+fresh shuffled order each time (after a garbage collection and a 0.2 s pause), so load from
+other processes falls on all rows alike; a row's wall time is the
+median over {meta["reps"]} repetitions with the min-max beside it, and "x floor" is the median
+of the per-repetition ratios to the floor of the same repetition ("{r["floor"].label}":
+the default integrator, the same steps). No test depends on any of these numbers.
+
+Machine: {meta["cpus"]} CPUs, load average {meta["load0"]} at the start and {meta["load1"]} at
+the end (other processes were running: the spread column shows what that did). Python
+{meta["python"]}, MuJoCo {meta["mujoco"]}, NumPy {meta["numpy"]}, SciPy {meta["scipy"]}.
+"""
+
+
+def table_section(rows: list[Row], sim_time: float, errors: dict[str, float]) -> str:
+    integrator, dt = DEFAULT
+    name = NAMES[integrator]
+    others = ", ".join(NAMES[i] for i in sorted(set(EVALUATIONS) - {integrator}))
+    restarts, steps = round(sim_time / 0.1), round(sim_time / dt)
+    return f"""## The table: Case 1, {sim_time:.1f} s simulated, {steps} steps of {ms(dt)}
+
+Every row steps MuJoCo {name} at {ms(dt)}, the default (`DEFAULTS["simulation"]` in
+`auv_mj/scenario.py`), logging at {LOG_HZ}; only the {others} floor is there for context.
+
+{table_markdown(rows, sim_time, errors)}
+- *floor*: `mj_step` on the REMUS 100 model with nothing installed, the same steps, {name} as
+  the default (every "x floor" refers to it) and {others} for context. *Empty callback*: a
+  Python `mjcb_control` that returns at once, with the default {name}; MuJoCo calls it once per
+  evaluation of the model, which is once per Euler step and four times per RK4 step.
+- *plant*: `Plant` with its hydrodynamics callback under a constant input; *+ eq. (40)*: the
+  paper's disturbance too, its noise latched once per step as the runner does.
+- *closed loop*: `auv_mj.simulation.run(case1)` without a sink: CT controller, plant state,
+  trajectory, per-step metrics and the {LOG_HZ} log kept in memory.
+- *full run*: `auv_mj.cli.main(["run", "case1", "--out", DIR, "--quiet"])` in the same process:
+  CSV, metrics, five figures and the Rerun recording included. *Startup* (a fresh interpreter
+  importing everything `auv-mj run` loads) is measured separately in a subprocess and is not
+  in the full-run row; `auv-mj run case1` from a shell costs about the sum of the two.
+- *reference*: `auv_mj.reference.closed_loop_ct`: the same closed loop (eqs. (1)-(3), (15),
+  (26)) as one continuous-time ODE for DOP853, restarted at every noise sample ({restarts} times).
+  It has no cheaper setting: looser tolerances cost about the same, because the restarts set the
+  cost, and at its loosest it is still {errors.get("reference", math.nan):.1g} m from the
+  converged run, against {errors.get("closed", math.nan):.2g} m for the default MuJoCo run. So
+  "at the same accuracy" here means: SciPy at its cheapest, which is already far more accurate.
+- *RMS error*: position error against the converged continuous-time solution (below), on the
+  logged samples.
+"""
+
+
+def targets_section(r: dict[str, Row], sim_time: float) -> str:
+    plant, plant_d, full, empty = r["plant"], r["plant_d"], r["full"], r["empty_cb"]
     rtf_full = sim_time / full.wall
-    ref_over_full = statistics.median(
-        a / b for a, b in zip(r["reference"].walls, full.walls, strict=True)
-    )
-    ref_over_closed = statistics.median(
-        a / b for a, b in zip(r["reference"].walls, r["closed"].walls, strict=True)
-    )
-    quiet_ratio = statistics.median(
-        a / b for a, b in zip(r["reference_quiet"].walls, r["closed_quiet"].walls, strict=True)
-    )
-    default = next(p for p in points if p.integrator == "rk4" and p.dt == 0.01)
-    better = dominating(points, default)
-
-    def diff_us(a: Row, b: Row, scale: float = 1.0) -> float:
-        """Median over repetitions of (a - scale b), per step in us: a difference taken
-        within each repetition, which load drifting between repetitions does not bias."""
-        return statistics.median(
-            (x - scale * y) / a.steps * 1e6 for x, y in zip(a.walls, b.walls, strict=True)
-        )
-
-    cb_us = diff_us(empty, floor) / 4
-    body_us = diff_us(plant, empty) / 4
-    budget_us = -diff_us(empty, floor, PLANT_TARGET) / 4
-    cut = 1.0 - budget_us / body_us if body_us > 0 else math.nan
-    if budget_us > 1.3:
-        budget_text = (
-            "The three pieces just named take about 1.3 us of that on their own (single calls "
-            "and plain reads and writes, nothing left to remove), leaving "
-            f"{budget_us - 1.3:.1f} us for the solve's ~30 float operations, which take about "
-            "1 us in CPython."
-        )
-    else:
-        budget_text = (
-            "That is less than the three pieces just named take on their own (about 1.3 us: "
-            "single calls and plain reads and writes, nothing left to remove), before the "
-            "solve's ~30 float operations (about 1 us in CPython)."
-        )
-    closed_us = r["closed"].us_per_step(r["closed"].wall)
-    loop_us = diff_us(r["closed"], plant_d)
-    full_extra = diff_us(full, r["closed"]) * full.steps / 1e6
-    calm_rk4, cyc_rk4 = onset(modes, "rk4")
-    calm_eu, cyc_eu = onset(modes, "euler")
-    calm_limit = {"rk4": calm_rk4, "euler": calm_eu}
-
-    def calm(p: Point) -> bool:
-        limit = calm_limit[p.integrator]
-        return limit is not None and p.dt <= limit + 1e-12
-
-    restarts = round(sim_time / 0.1)
-    breakdown_text = ", ".join(f"{name} {wall:.2f} s" for name, wall in breakdown.items())
-
-    def ms(x):
-        return "none studied" if x is None else f"{x * 1e3:g} ms"
-
-    default_state = "cycling" if not calm(default) else "calm"
-    default_mode = next((m.mode for m in modes if m.integrator == "rk4" and m.dt == 0.01), None)
-    cycle_text = (
-        f": it already carries the sustained oscillation ({default_mode:.2g} N m of tau_r in "
-        "the mode's band), well before 20 ms. It hardly moves the position (it lives in the "
-        "yaw moment and yaw rate), which is why the RMS curve barely shows it, while the "
-        "input's total variation (table above) grows with it."
-        if default_state == "cycling" and default_mode is not None
-        else "."
-    )
-    if better:
-        cheapest = min(better, key=lambda p: p.wall)
-        better_text = (
-            "The default is **not** on the good end of the curve. Strictly better (less error "
-            "at less cost): "
-            + ", ".join(
-                f"{p.integrator} at {p.dt * 1e3:g} ms ({p.rms:.2g} m, {p.wall:.2f} s)"
-                for p in sorted(better, key=lambda p: p.wall)
-            )
-            + f", against the default's {default.rms:.2g} m in {default.wall:.2f} s."
-        )
-    else:
-        cheapest = None
-        better_text = "No studied setting is strictly better than the default."
-    # The recommendation: first below the fast mode's stability limit (the default is not),
-    # then less error than the default, then the cheapest; its cost is reported as measured.
-    # (Euler at 5 ms against RK4 at 10 ms is close to a tie in cost, 2 x (1 callback +
-    # controller + loop) against 4 callbacks + controller + loop, so a cost cap would let the
-    # machine's noise decide.)
-    fit = [
-        p
-        for p in points
-        if p.rms < default.rms
-        and calm(p)
-        and abs(0.05 / p.dt - round(0.05 / p.dt)) < 1e-9  # keeps log_interval = 0.05 s valid
-    ]
-    if fit:
-        pick = min(fit, key=lambda p: p.wall)
-        recommend_text = (
-            f"**Recommendation: {pick.integrator} at {pick.dt * 1e3:g} ms**, the cheapest "
-            "setting that is both below the fast mode's stability limit (calm up to "
-            f"{ms(calm_limit[pick.integrator])}, next item) and more accurate than the "
-            f"default: {default.rms / pick.rms:.1f}x less error at {pick.wall / default.wall:.2f}x "
-            "its cost (a near tie: in five runs of this bench on this machine it came out "
-            "between 0.7x and 1.3x). It keeps the default `log_interval = 0.05 s` a whole "
-            "multiple of the step."
-        )
-        if cheapest is not None and cheapest is not pick:
-            recommend_text += (
-                f" If cost matters more than the oscillation, {cheapest.integrator} at "
-                f"{cheapest.dt * 1e3:g} ms is strictly better than the default "
-                f"({default.rms / cheapest.rms:.1f}x less error at "
-                f"{cheapest.wall / default.wall:.2f}x the cost) but keeps the default's "
-                "sustained oscillation."
-            )
-    elif cheapest is not None:
-        recommend_text = (
-            f"**Recommendation: {cheapest.integrator} at {cheapest.dt * 1e3:g} ms** (cheapest "
-            "strictly better setting; none studied is also calm)."
-        )
-    else:
-        recommend_text = "Keep the default."
-    same_dt_euler = next((p for p in points if p.integrator == "euler" and p.dt == 0.01), None)
-    euler_text = ""
-    if same_dt_euler is not None:
-        euler_text = (
-            f" At the same 10 ms, Euler's error is {same_dt_euler.rms / default.rms:.2f}x "
-            f"RK4's, at {same_dt_euler.wall / default.wall:.2f}x the cost: one evaluation per "
-            "step instead of four, and Euler's own first-order plant error happens to partly "
-            "cancel the controller's sampling error instead of adding to it."
-        )
-
+    ref_over_full = per_rep_ratio(r["reference"], full)
     targets = [
         (
             f"plant step within {PLANT_TARGET}x of the floor",
@@ -768,91 +814,236 @@ def report(
         (
             f"full run at least {REF_TARGET:.0f}x faster than the SciPy reference",
             ref_over_full >= REF_TARGET,
-            f"{ref_over_full:.2f}x (closed loop without outputs: {ref_over_closed:.2f}x; "
-            f"noise off: {quiet_ratio:.2f}x)",
+            f"{ref_over_full:.2f}x (closed loop without outputs: "
+            f"{per_rep_ratio(r['reference'], r['closed']):.2f}x; "
+            f"noise off: {per_rep_ratio(r['reference_quiet'], r['closed_quiet']):.2f}x)",
         ),
     ]
-    target_lines = "\n".join(f"| {name} | {verdict(ok)} | {what} |" for name, ok, what in targets)
-
-    return f"""# Performance: auv-mj beside the physics floor and its peers
-
-Regenerate everything on this page (table, study, plot) with
-
-    python bench/run.py --write
-
-({meta["elapsed"]:.0f} s for this run; `--reps N` sets the repetitions, default 5). Every row
-below was measured in that one process run, the rows interleaved repetition by repetition in a
-fresh shuffled order each time (after a garbage collection and a 0.2 s pause), so load from
-other processes falls on all rows alike; a row's wall time is the
-median over {meta["reps"]} repetitions with the min-max beside it, and "x floor" is the median
-of the per-repetition ratios to the RK4 floor of the same repetition. No test depends on any
-of these numbers.
-
-Machine: {meta["cpus"]} CPUs, load average {meta["load0"]} at the start and {meta["load1"]} at
-the end (other processes were running: the spread column shows what that did). Python
-{meta["python"]}, MuJoCo {meta["mujoco"]}, NumPy {meta["numpy"]}, SciPy {meta["scipy"]}.
-
-## The table: Case 1, {sim_time:.1f} s simulated, {floor.steps} steps of 10 ms
-
-{table_markdown(rows, sim_time, errors)}
-- *floor*: `mj_step` on the REMUS 100 model with nothing installed, the same steps, RK4 as the
-  default (and Euler). *Empty callback*: a Python `mjcb_control` that returns at once; MuJoCo
-  calls it once per evaluation, four times per RK4 step.
-- *plant*: `Plant` with its hydrodynamics callback under a constant input; *+ eq. (40)*: the
-  paper's disturbance too, its noise latched once per step as the runner does.
-- *closed loop*: `auv_mj.simulation.run(case1)` without a sink: CT controller, plant state,
-  trajectory, per-step metrics and the 20 Hz log kept in memory.
-- *full run*: `auv_mj.cli.main(["run", "case1", "--out", DIR, "--quiet"])` in the same process:
-  CSV, metrics, five figures and the Rerun recording included. *Startup* (a fresh interpreter
-  importing everything `auv-mj run` loads) is measured separately in a subprocess and is not
-  in the full-run row; `auv-mj run case1` from a shell costs about the sum of the two.
-- *reference*: `auv_mj.reference.closed_loop_ct`: the same closed loop (eqs. (1)-(3), (15),
-  (26)) as one continuous-time ODE for DOP853, restarted at every noise sample ({restarts} times).
-  It has no cheaper setting: looser tolerances cost about the same, because the restarts set the
-  cost, and at its loosest it is still {errors.get("reference", math.nan):.1g} m from the
-  converged run, against {errors.get("closed", math.nan):.2g} m for the default MuJoCo run. So
-  "at the same accuracy" here means: SciPy at its cheapest, which is already far more accurate.
-- *RMS error*: position error against the converged continuous-time solution (below), on the
-  logged samples.
-
-## Targets
+    lines = "\n".join(f"| {name} | {verdict(ok)} | {what} |" for name, ok, what in targets)
+    return f"""## Targets
 
 | target | | measured |
 |---|---|---|
-{target_lines}
+{lines}
 
-Single runs of this bench on a shared machine move these ratios: on the day this page was
-written, seven runs gave the plant row 2.5x to 3.6x the floor (typically about 3.2x) and the
-full run 7x to 10x; none met a target.
+Single runs of this bench on a shared machine move these ratios: with the former default
+({setting(*FORMER_DEFAULT)}, ratios to the RK4 floor), seven runs on one day gave the plant row
+2.5x to 3.6x the floor (typically about 3.2x) and the full run 7x to 10x; none met a target.
+"""
 
-What bounds the remaining cost, from the rows above:
+
+def budget_text(body_us: float, budget_us: float) -> str:
+    """What the plant target leaves for the callback body, per call, against what it takes."""
+    if budget_us >= body_us:
+        return f"{PLANT_TARGET}x the floor leaves {budget_us:.2f} us per call for the body: enough."
+    budget_us = max(budget_us, 0.0)
+    text = (
+        f"{PLANT_TARGET}x the floor would leave {budget_us:.2f} us per call for the body, "
+        f"{1.0 - budget_us / body_us:.0%} less than now. "
+    )
+    if budget_us >= PIECES_US + SOLVE_US:
+        return text + (
+            f"That is more than the three pieces just named and the solve's ~30 float "
+            f"operations take together by the ablation (about {PIECES_US + SOLVE_US:.1f} us)."
+        )
+    if budget_us > PIECES_US:
+        text += (
+            f"The three pieces just named take about {PIECES_US} us of that on their own (single "
+            "calls and plain reads and writes, nothing left to remove), leaving "
+            f"{budget_us - PIECES_US:.1f} us for the solve's ~30 float operations, which take "
+            f"about {SOLVE_US:g} us in CPython."
+        )
+    else:
+        text += (
+            f"That is less than the three pieces just named take on their own (about "
+            f"{PIECES_US} us: single calls and plain reads and writes, nothing left to remove), "
+            f"before the solve's ~30 float operations (about {SOLVE_US:g} us in CPython)."
+        )
+    return text + (
+        " Closing that gap needs a compiled callback (a MuJoCo plugin in C), not more Python "
+        "tuning; this page does not go there."
+    )
+
+
+def bounds_section(r: dict[str, Row], breakdown: dict[str, float], sim_time: float) -> str:
+    integrator, dt = DEFAULT
+    evaluations = EVALUATIONS[integrator]
+    floor, plant, empty = r["floor"], r["plant"], r["empty_cb"]
+    closed, full = r["closed"], r["full"]
+    cb_us = diff_us(empty, floor) / evaluations
+    body_us = diff_us(plant, empty) / evaluations
+    budget_us = -diff_us(empty, floor, PLANT_TARGET) / evaluations
+    every = round(DEFAULT_SIM["log_interval"] / dt)
+    log_row = "a log row every step" if every == 1 else f"a log row every {every} steps"
+    quiet_ratio = per_rep_ratio(r["reference_quiet"], r["closed_quiet"])
+    breakdown_text = ", ".join(f"{name} {wall:.2f} s" for name, wall in breakdown.items())
+    return f"""What bounds the remaining cost, from the rows above:
 
 - **The Python callback itself.** An empty `mjcb_control` costs {cb_us:.2f} us per call, and
-  RK4 calls it four times: the empty-callback row is already {empty.ratio:.2f}x the floor.
-  The plant's callback body then adds {body_us:.2f} us per stage (measured by ablation:
+  MuJoCo calls it once per evaluation of the model, {times(evaluations)} per
+  {NAMES[integrator]} step: the empty-callback row is already {empty.ratio:.2f}x the floor.
+  The plant's callback body then adds {body_us:.2f} us per call (measured by ablation:
   `mj_fwdActuation` about 0.3 us, `planar_force` about 0.6 us, reading and writing the three
-  force arrays about 0.4 us, the rest the solve in plain float arithmetic). {PLANT_TARGET}x
-  the floor would leave {budget_us:.2f} us per stage for the body, {cut:.0%} less than now.
-  {budget_text} Closing that gap needs a compiled callback (a MuJoCo plugin in C), not more
-  Python tuning; this page does not go there.
-- **The runner's loop** costs {loop_us:.1f} us per step on top of the plant with eq. (40)
-  ({closed_us:.1f} us in all; the difference is taken within each repetition, but on a busy
-  machine it still moves by a few us between runs): the CT controller
-  (`controllers.ct.step`, about 3.7 us, most of it the coordinate transform and f of
-  eq. (3)), reading the plant state, sampling the
-  trajectory, latching the noise, the per-step metrics and, every fifth step, a log row.
-- **The outputs** of a full run cost {full_extra:.2f} s beyond the closed loop itself. Timed
-  one by one on the same result (once, after the table): {breakdown_text}. The figures do not
-  scale with the run's length (they decimate), the CSV and the recording do, with the logged
-  samples (20 Hz), not the steps.
-- **The reference**: SciPy's cost is set by the {restarts} restarts the held noise forces (about
-  1 ms each in `solve_ivp`'s setup); with the noise off it needs no restarts and integrates the
-  continuous loop with large adaptive steps, and then it is {1 / quiet_ratio:.1f}x *faster*
-  than the MuJoCo loop, while still more accurate. The MuJoCo loop cannot take large steps:
-  it is a sampled-data loop (the controller runs at every 10 ms step, as a digital controller
-  would), and that sampling is also its accuracy limit (next section).
+  force arrays about 0.4 us, the rest the solve in plain float arithmetic).
+  {budget_text(body_us, budget_us)}
+- **The runner's loop** costs {diff_us(closed, r["plant_d"]):.1f} us per step on top of the
+  plant with eq. (40) ({closed.us_per_step(closed.wall):.1f} us in all; the difference is taken
+  within each repetition, but on a busy machine it still moves by a few us between runs): the
+  CT controller (`controllers.ct.step`, about 3.7 us, most of it the coordinate transform and
+  f of eq. (3)), reading the plant state, sampling the trajectory, latching the noise, the
+  per-step metrics and {log_row}.
+- **The outputs** of a full run cost {diff_us(full, closed) * full.steps / 1e6:.2f} s beyond
+  the closed loop itself. Timed one by one on the same result (once, after the table):
+  {breakdown_text}. The figures do not scale with the run's length (they decimate), the CSV
+  and the recording do, with the logged samples ({LOG_HZ}), not the steps.
+- **The reference**: SciPy's cost is set by the {round(sim_time / 0.1)} restarts the held noise
+  forces (about 1 ms each in `solve_ivp`'s setup); with the noise off it needs no restarts and
+  integrates the continuous loop with large adaptive steps, and then it is
+  {faster(1 / quiet_ratio)} than the MuJoCo loop, while still more accurate. The MuJoCo
+  loop cannot take large steps: it is a sampled-data loop (the controller runs at every
+  {ms(dt)} step, as a digital controller would), and that sampling is also its accuracy limit
+  (next section).
+"""
 
-## Accuracy against cost
+
+def compared(p: Point, default: Point) -> str:
+    """'Euler at 4 ms has 1.2x less error for 1.25x the cost' against the default."""
+    if p.wall < default.wall:
+        return (
+            f"{setting(p.integrator, p.dt)} costs {p.wall / default.wall:.2f}x as much but has "
+            f"{p.rms / default.rms:.1f}x the error"
+        )
+    return (
+        f"{setting(p.integrator, p.dt)} has {default.rms / p.rms:.1f}x less error for "
+        f"{p.wall / default.wall:.2f}x the cost"
+    )
+
+
+def mode_note(p: Point, default: Point, modes: list[ModePoint]) -> str:
+    """', and its fast mode cycles' where p's fast mode differs from the default's."""
+    calm = is_calm(modes, p.integrator, p.dt)
+    if calm == is_calm(modes, default.integrator, default.dt):
+        return ""
+    return ", and its fast mode is calm" if calm else ", and its fast mode cycles (below)"
+
+
+def where_default_text(points: list[Point], default: Point, modes: list[ModePoint]) -> str:
+    """Is the default on the Pareto front of the study? If not, what beats it; if it is, what
+    its neighbours on the front trade."""
+    head = (
+        f"The default, {setting(default.integrator, default.dt)} ({default.rms:.2g} m in "
+        f"{default.wall:.2f} s), "
+    )
+    better = sorted(dominating(points, default), key=lambda p: p.wall)
+    if better:
+        return (
+            head + "is **not** on the good end (the Pareto front) of the curve. Strictly better "
+            "(less error at less cost): "
+            + "; ".join(compared(p, default) + mode_note(p, default, modes) for p in better)
+            + "."
+        )
+    front = pareto_front(points)
+    i = front.index(default)
+    neighbours = [front[j] for j in (i + 1, i - 1) if 0 <= j < len(front)]
+    text = (
+        head + "**is on the good end of the curve** (the Pareto front): no studied setting has "
+        "both less error and less cost."
+    )
+    if neighbours:
+        text += " Its neighbours on the front: " + "; ".join(
+            compared(p, default) + mode_note(p, default, modes) for p in neighbours
+        )
+        text += "."
+    return text
+
+
+def same_dt_text(points: list[Point], default: Point) -> str:
+    """The other integrators at the default's step."""
+    text = ""
+    for p in points:
+        if p.integrator == default.integrator or not math.isclose(p.dt, default.dt):
+            continue
+        name, own = NAMES[p.integrator], NAMES[default.integrator]
+        text += (
+            f" At the same {ms(default.dt)}, {name}'s error is {p.rms / default.rms:.2f}x "
+            f"{own}'s, at {p.wall / default.wall:.2f}x the cost "
+            f"({count(EVALUATIONS[p.integrator], 'evaluation')} per step instead of "
+            f"{WORDS[EVALUATIONS[default.integrator]]})."
+        )
+        euler, rk4 = find(points, "euler", p.dt), find(points, "rk4", p.dt)
+        if euler is not None and rk4 is not None and euler.rms < rk4.rms:
+            text += (
+                " Euler's own first-order plant error happens to partly cancel the "
+                "controller's sampling error instead of adding to it."
+            )
+    return text
+
+
+def former_default_text(points: list[Point], default: Point, modes: list[ModePoint]) -> str:
+    """History: why the default moved from FORMER_DEFAULT, in this run's numbers."""
+    old = find(points, *FORMER_DEFAULT)
+    if old is None or old is default:
+        return ""
+    state = "cycles" if not is_calm(modes, old.integrator, old.dt) else "is calm"
+    return (
+        f"- **The former default.** Until commit 79f39fe the default was "
+        f"{setting(*FORMER_DEFAULT)}; it was moved because this study put it off the good end "
+        "of the curve and inside the fast mode's limit cycle. In this run it has "
+        f"{old.rms:.2g} m of error in {old.wall:.2f} s, against {default.rms:.2g} m in "
+        f"{default.wall:.2f} s for {setting(default.integrator, default.dt)}: "
+        f"{old.rms / default.rms:.1f}x the error at {old.wall / default.wall:.2f}x the cost (a "
+        "near tie in cost: five earlier runs of this bench on this machine put the new "
+        "default's cost at 0.7x to 1.3x the old one's); its fast mode "
+        f"{state} (below).\n"
+    )
+
+
+def onset_text(name: str, calm: float | None, cycling: float | None) -> str:
+    """'RK4: calm up to 5.5 ms, cycling from 6 ms'."""
+    if cycling is None:
+        return f"{name}: calm at every step mapped"
+    if calm is None:
+        return f"{name}: cycling at every step mapped (from {ms(cycling)})"
+    return f"{name}: calm up to {ms(calm)}, cycling from {ms(cycling)}"
+
+
+def fast_mode_text(modes: list[ModePoint]) -> str:
+    """The onsets per integrator and whether the default's fast mode is calm."""
+    integrators = [i for i in ("rk4", "euler") if any(m.integrator == i for m in modes)]
+    onsets = {i: onset(modes, i) for i in integrators}
+    text = "; ".join(onset_text(NAMES[i], *onsets[i]) for i in integrators)
+    text += (
+        ". The plant integrator does not matter, the controller's sampling does."
+        if len(set(onsets.values())) == 1
+        else "."
+    )
+    integrator, dt = DEFAULT
+    mapped = find(modes, integrator, dt)
+    own = f"{ms(dt)} ({NAMES[integrator]})"
+    if mapped.mode < MODE_SUSTAINED:
+        cycling = onsets[integrator][1]
+        text += (
+            f" **So the default {own} is calm**: {mapped.mode:.1g} N m of tau_r in the mode's "
+            + ("band." if cycling is None else f"band, and the cycle sets in from {ms(cycling)}.")
+        )
+    else:
+        text += (
+            f" **So the default {own} is cycling**: it carries the sustained oscillation "
+            f"({mapped.mode:.2g} N m of tau_r in the mode's band)."
+        )
+    return text + (
+        " Where it cycles, it hardly moves the position (it lives in the yaw moment and yaw "
+        "rate), which is why the RMS curve barely shows it, while the input's total variation "
+        "(table above) grows with it."
+    )
+
+
+def accuracy_section(
+    points: list[Point], modes: list[ModePoint], sim_time: float, figure: str
+) -> str:
+    default = find(points, *DEFAULT)
+    where = where_default_text(points, default, modes) + same_dt_text(points, default)
+    return f"""## Accuracy against cost
 
 ![Case 1 accuracy against cost]({figure})
 
@@ -875,12 +1066,12 @@ percent. The SciPy point is one more run of the table's reference, its CPU time 
   first order in dt whatever integrates the plant: RK4 makes the plant exact to 1e-6 m
   (`docs/plant.md`), but the sampling error it cannot remove dominates. Halving dt halves the
   error for both integrators.
-- **Where the default sits.** {better_text}{euler_text}
-- {recommend_text} The defaults live in `auv_mj/scenario.py` (`DEFAULTS`); this page does
-  not change them. Checked once by hand beyond Case 1 (not regenerated here): on Case 3 with
-  the y = 18 start, Euler's error equals RK4's at the same step (3.1 mm at 10 ms, 1.2 mm at
-  5 ms, against the continuous loop) in about 0.47x the time; on Case 2 (SMC, against RK4 at
-  0.5 ms) Euler's is lower (1.9 mm against 2.9 mm at 10 ms) in 0.48x the time.
+- **Where the default sits.** {where}
+{former_default_text(points, default, modes)}- **Beyond Case 1** (checked once by hand, not
+  regenerated here): on Case 3 with the y = 18 start, Euler's error equals RK4's at the same
+  step (3.1 mm at 10 ms, 1.2 mm at 5 ms, against the continuous loop) in about 0.47x the time;
+  on Case 2 (SMC, against RK4 at 0.5 ms) Euler's is lower (1.9 mm against 2.9 mm at 10 ms) in
+  0.48x the time.
 - **The 9.3 rad/s mode.** With the Case 1 gains the closed loop has a lightly damped fast
   mode at about 9.3 rad/s (the saturated tau_c dynamics of eq. (26), mu = 0.01, K3 = 500).
   Sampling it every step with a forward-Euler controller update moves it across the
@@ -890,51 +1081,138 @@ percent. The SciPy point is one more run of the table's reference, its CPU time 
   stay below 1e-4, a sustained cycle is above {MODE_SUSTAINED}):
 
 {modes_markdown(modes)}
-  RK4: calm up to {ms(calm_rk4)}, cycling from {ms(cyc_rk4)}; Euler: calm up to
-  {ms(calm_eu)}, cycling from {ms(cyc_eu)}. The plant integrator does not matter, the
-  controller's sampling does. **So the default 10 ms is {default_state}**{cycle_text}
+  {fast_mode_text(modes)}
   Case 3's gains (K1 = 50, K2 = 0.08, mu = 0.02) are calm at 10 ms and cycle
   at 20 ms (4.8 rad/s, checked by hand).
+"""
 
-## Fossen's Python Vehicle Simulator
 
-Fossen's Python Vehicle Simulator, `remus100`, runs at about 72x real time on this machine
-(about 275 us a step at 50 Hz; NOTES, measured earlier, not rerun here). auv-mj's full run is
-{rtf_full:.0f}x real time and its closed loop without outputs {sim_time / r["closed"].wall:.0f}x,
-at {r["closed"].us_per_step(r["closed"].wall):.0f} us a step at 100 Hz. That is not like for
-like, and the differences cut both ways:
+def pvs_section(r: dict[str, Row], sim_time: float) -> str:
+    integrator, dt = DEFAULT
+    name, evaluations = NAMES[integrator], EVALUATIONS[integrator]
+    closed = r["closed"]
+    rtf_full, rtf_closed = sim_time / r["full"].wall, sim_time / closed.wall
+    steps_per_pvs = PVS_DT / dt
+    per_pvs = evaluations * steps_per_pvs
+    unit = "step" if evaluations == 1 else "stages"
+    return f"""## Fossen's Python Vehicle Simulator
+
+Fossen's Python Vehicle Simulator, `remus100`, runs at about {PVS_RTF:.0f}x real time on this
+machine (about {PVS_US:.0f} us a step at {1 / PVS_DT:g} Hz; NOTES, measured earlier, not rerun
+here). auv-mj's full run is {rtf_full:.0f}x real time and its closed loop without outputs
+{rtf_closed:.0f}x, at {closed.us_per_step(closed.wall):.0f} us a step at {1 / dt:g} Hz. That is
+not like for like, and the differences cut both ways:
 
 - PVS simulates 6 DOF (heave, roll and pitch, fins, a spheroid hull, rudder and stern-plane
   actuator dynamics); auv-mj the paper's 3-DOF planar model. Per step PVS does more physics.
-- PVS steps forward Euler at 50 Hz; auv-mj RK4 at 100 Hz: four evaluations per step and twice
-  the steps, so four callbacks per 10 ms against one evaluation per 20 ms.
-- auv-mj applies the added mass exactly at every RK4 stage (sway added mass 1.16x the rigid
-  mass; see `docs/plant.md`); PVS folds added mass into a constant mass matrix, which it can
-  because it writes its own equations of motion rather than a rigid-body engine's.
+- PVS steps forward Euler at {1 / PVS_DT:g} Hz; auv-mj MuJoCo {name} at {1 / dt:g} Hz:
+  {count(evaluations, "evaluation")} of the model (callback call) per step and
+  {steps_per_pvs:g}x the steps, so {count(per_pvs, "evaluation")} per {ms(PVS_DT)} against
+  PVS's one.
+- auv-mj applies the added mass exactly at every evaluation of the model (sway added mass
+  1.16x the rigid mass; see `docs/plant.md`); PVS folds added mass into a constant mass matrix,
+  which it can because it writes its own equations of motion rather than a rigid-body engine's.
 - auv-mj's loop includes the CT controller with its observer at every step, per-step metrics
   and logging; the full run includes CSV, figures and a Rerun recording. PVS grows its log
   with `np.vstack` inside the loop, which costs more per step as the run grows.
 
-So per unit of simulated time auv-mj is about {rtf_full / 72:.1f}x faster end to end (and
-{sim_time / r["closed"].wall / 72:.1f}x without outputs) while evaluating its model eight times
-as often (4 RK4 stages at 100 Hz against 1 Euler step at 50 Hz). PVS builds its 6-DOF matrices
-with numpy at every step, and at 6 x 6 numpy's per-call overhead dominates; auv-mj's callback
-is plain floats for the same reason (NOTES measured a drag callback at 3.2 us a step in plain
-floats against 5.0 us with numpy). A like-for-like comparison would need PVS's `remus100`
-reduced to the horizontal plane, or auv-mj run in 6 DOF (the general Jacobian path exists,
-with `mj_jacBody`, `mj_fullM` and a dense solve, and is slower than the planar one).
+So per unit of simulated time auv-mj is about {faster(rtf_full / PVS_RTF)} end to end (and
+{faster(rtf_closed / PVS_RTF)} without outputs) while evaluating its model {per_pvs:g} times
+per {ms(PVS_DT)} against PVS's once ({evaluations} {name} {unit} at {1 / dt:g} Hz against 1 Euler
+step at {1 / PVS_DT:g} Hz).
+PVS builds its 6-DOF matrices with numpy at every step, and at 6 x 6 numpy's per-call overhead
+dominates; auv-mj's callback is plain floats for the same reason (NOTES measured a drag
+callback at 3.2 us a step in plain floats against 5.0 us with numpy). A like-for-like
+comparison would need PVS's `remus100` reduced to the horizontal plane, or auv-mj run in 6 DOF
+(the general Jacobian path exists, with `mj_jacBody`, `mj_fullM` and a dense solve, and is
+slower than the planar one).
+"""
 
-## What was optimised (issue 5)
 
-Per RK4 step, before (commit 3ae3900) and after, with `python bench/ab.py` under each tree
+def optimised_section() -> str:
+    integrator = DEFAULT[0]
+    caveat = (
+        ""
+        if integrator == "rk4"
+        else f" Its per-step times are RK4 steps (four callback calls each), not comparable with "
+        f"the {NAMES[integrator]} steps of the table above."
+    )
+    return f"""## What was optimised (issue 5), measured per RK4 step
+
+Measured per RK4 step at 10 ms, the default at the time (until commit 79f39fe), before
+(commit 3ae3900) and after, with `python bench/ab.py` under each tree
 (`PYTHONPATH=<checkout of 3ae3900> python bench/ab.py` for the old one), the two trees'
-processes alternated three times, 5 repetitions each, process CPU time, minimum; the floor was
-4.9 us/step in both. This table is a record of the change, not regenerated by `bench/run.py`.
+processes alternated three times, 5 repetitions each, process CPU time, minimum; the RK4 floor
+was 4.9 us/step in both. This table is a record of the change, not regenerated by
+`bench/run.py`.{caveat}
 
 {optimised_markdown()}
 Every change keeps `python -m pytest -q` passing, including the plant cross-checks (planar and
 general paths equal to 1e-10, RK4 fourth order, under 1 mm against SciPy).
 """
+
+
+UNIT_SPACE = re.compile(r"(?<=\d) (?=(?:ms|us|s|m|Hz|x)\b)")
+
+
+def reflow(markdown: str, width: int = 96) -> str:
+    """Re-wrap the page's paragraphs and list items to ``width`` (tables, headings, images and
+    indented code kept as they are), so the templates' line breaks need not follow the lengths
+    of the numbers and sentences filled into them."""
+    blocks = markdown.rstrip("\n").split("\n\n")
+    return "\n\n".join(_reflow_block(block, width) for block in blocks) + "\n"
+
+
+def _reflow_block(block: str, width: int) -> str:
+    lines = block.split("\n")
+    if any(line.startswith(("|", "#", "!", "    ")) for line in lines):
+        return block
+    indent = "  " if lines[0].startswith("  ") else ""
+    items: list[list[str]] = []
+    for line in lines:
+        if line.startswith("- ") or not items:
+            items.append([])
+        items[-1].append(line.strip())
+    wrapped = []
+    for item in items:
+        text = UNIT_SPACE.sub("\u00a0", " ".join(item))  # keep "5 ms" on one line
+        bullet = text.startswith("- ")
+        wrapped.append(
+            textwrap.fill(
+                text[2:] if bullet else text,
+                width,
+                initial_indent="- " if bullet else indent,
+                subsequent_indent="  " if bullet else indent,
+                break_long_words=False,
+                break_on_hyphens=False,
+            )
+        )
+    return "\n".join(wrapped).replace("\u00a0", " ")
+
+
+def report(
+    rows: list[Row],
+    points: list[Point],
+    modes: list[ModePoint],
+    errors: dict[str, float],
+    breakdown: dict[str, float],
+    sim_time: float,
+    meta: dict,
+    figure: str,
+) -> str:
+    r = {row.key: row for row in rows}
+    page = "\n".join(
+        [
+            header_section(r, meta),
+            table_section(rows, sim_time, errors),
+            targets_section(r, sim_time),
+            bounds_section(r, breakdown, sim_time),
+            accuracy_section(points, modes, sim_time, figure),
+            pvs_section(r, sim_time),
+            optimised_section(),
+        ]
+    )
+    return reflow(page)
 
 
 # --- main -----------------------------------------------------------------------------------------
@@ -968,15 +1246,15 @@ def main(argv: list[str] | None = None) -> int:
     converged_quiet = closed_loop_ct(quiet_sc, t_grid, rtol=CONVERGED_TOL, atol=CONVERGED_TOL)
 
     print("accuracy against cost")
-    points = study(sc, QUICK_STUDY if args.quick else STUDY, converged, t_grid)
+    points = study(sc, with_defaults(QUICK_STUDY if args.quick else STUDY), converged, t_grid)
     model_costs(points)
     t0 = time.process_time()
     time_reference(sc, SCIPY_TOL)
     ref_cpu = time.process_time() - t0
     print(f"  SciPy reference, rtol {SCIPY_TOL:g}: {ref_cpu:.2f} s CPU")
     print("fast-mode map (noise off)")
-    modes = mode_map(sc, QUICK_MODE_MAP if args.quick else MODE_MAP)
-    default = next(p for p in points if p.integrator == "rk4" and p.dt == 0.01)
+    modes = mode_map(sc, with_defaults(QUICK_MODE_MAP if args.quick else MODE_MAP))
+    default = find(points, *DEFAULT)
     quiet_default = run(resolve(quiet_sc.table, [("simulation.log_interval", STUDY_LOG)]))
     errors = {
         "closed": default.rms,

@@ -24,6 +24,7 @@ from auv_mj.disturbances import Disturbance, DisturbanceParams
 from auv_mj.dynamics import f_uvr
 from auv_mj.params import REMUS100
 from auv_mj.plant import Plant
+from auv_mj.scenario import DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -144,6 +145,16 @@ def test_bench_quick_runs_and_writes_its_report(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     text = doc.read_text()
-    for needle in ("floor: bare `mj_step`, RK4", "full run", "reference", "## Targets"):
+    default = {"euler": "Euler", "rk4": "RK4"}[DEFAULTS["simulation"]["integrator"]]
+    for needle in (
+        f"floor: bare `mj_step`, {default} (default)",  # the floor every ratio refers to
+        "floor: bare `mj_step`, RK4",
+        f"floor + empty Python callback, {default}",
+        "full run",
+        "reference",
+        "## Targets",
+        "**Where the default sits.**",
+        "measured per RK4 step",
+    ):
         assert needle in text
     assert (tmp_path / "figures" / "accuracy_vs_cost.png").stat().st_size > 10_000
