@@ -96,6 +96,7 @@ STUDY_LOG = 0.1  # s: log interval of every study run (a multiple of every dt st
 DEFAULT_SIM = DEFAULTS["simulation"]
 DEFAULT = (DEFAULT_SIM["integrator"], DEFAULT_SIM["timestep"])
 LOG_HZ = f"{1 / DEFAULT_SIM['log_interval']:g} Hz"  # the default log rate
+NOISE_TS = DEFAULTS["disturbance"]["noise_sample_time"]  # s: the held noise's sample time
 # The default until commit 79f39fe, kept in the study and the mode map for the page's history.
 FORMER_DEFAULT = ("rk4", 0.01)
 NAMES = {"euler": "Euler", "rk4": "RK4"}
@@ -753,7 +754,7 @@ def table_section(rows: list[Row], sim_time: float, errors: dict[str, float]) ->
     integrator, dt = DEFAULT
     name = NAMES[integrator]
     others = ", ".join(NAMES[i] for i in sorted(set(EVALUATIONS) - {integrator}))
-    restarts, steps = round(sim_time / 0.1), round(sim_time / dt)
+    restarts, steps = round(sim_time / NOISE_TS), round(sim_time / dt)
     return f"""## The table: Case 1, {sim_time:.1f} s simulated, {steps} steps of {ms(dt)}
 
 Every row steps MuJoCo {name} at {ms(dt)}, the default (`DEFAULTS["simulation"]` in
@@ -896,7 +897,7 @@ def bounds_section(r: dict[str, Row], breakdown: dict[str, float], sim_time: flo
   the closed loop itself. Timed one by one on the same result (once, after the table):
   {breakdown_text}. The figures do not scale with the run's length (they decimate), the CSV
   and the recording do, with the logged samples ({LOG_HZ}), not the steps.
-- **The reference**: SciPy's cost is set by the {round(sim_time / 0.1)} restarts the held noise
+- **The reference**: SciPy's cost is set by the {round(sim_time / NOISE_TS)} restarts the held noise
   forces (about 1 ms each in `solve_ivp`'s setup); with the noise off it needs no restarts and
   integrates the continuous loop with large adaptive steps, and then it is
   {faster(1 / quiet_ratio)} than the MuJoCo loop, while still more accurate. The MuJoCo

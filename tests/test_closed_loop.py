@@ -115,24 +115,15 @@ def test_mujoco_closed_loop_matches_the_analytic_closed_loop():
     err = np.hypot(c["x"] - ref[:, 0], c["y"] - ref[:, 1])
     assert np.sqrt(np.mean(err**2)) < 0.01
     # the difference is the controller's sampling, first order in dt: 4x smaller dt, ~4x less
-    fine = run(result.scenario.__class__(_with_dt(result.scenario.table, DT / 4)))
-    cf = fine.columns
+    cf = case("case1", ("disturbance.noise", False), ("simulation.timestep", DT / 4))[0].columns
     err_fine = np.hypot(cf["x"] - ref[:, 0], cf["y"] - ref[:, 1])
     ratio = np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(err_fine**2))
     assert 3.0 < ratio < 5.5, ratio
 
 
-def _with_dt(table: dict, dt: float) -> dict:
-    import copy
-
-    t = copy.deepcopy(table)
-    t["simulation"]["timestep"] = dt
-    return t
-
-
 def test_default_timestep_matches_a_10x_smaller_one_within_1cm_rms():
     result, _ = case("case1")
-    fine = run(resolve(load_table("case1")[0], [("simulation.timestep", DT / 10)]))
+    fine, _ = case("case1", ("simulation.timestep", DT / 10))
     a, b = result.columns, fine.columns
     assert np.array_equal(a["t"], b["t"])
     rms = np.sqrt(np.mean((a["x"] - b["x"]) ** 2 + (a["y"] - b["y"]) ** 2))
@@ -147,14 +138,6 @@ def test_default_step_is_below_the_fast_modes_limit_cycle_and_10ms_is_not():
     c = result.columns
     assert outputs.mode_amplitude(c["t"], c["tau_r"]) < 1e-3  # N m; measured ~1e-5
     for integrator in ("euler", "rk4"):
-        coarse = run(
-            resolve(
-                load_table("case1")[0],
-                [
-                    ("disturbance.noise", False),
-                    ("simulation.timestep", 0.01),
-                    ("simulation.integrator", integrator),
-                ],
-            )
-        ).columns
+        at_10ms = (("simulation.timestep", 0.01), ("simulation.integrator", integrator))
+        coarse = case("case1", ("disturbance.noise", False), *at_10ms)[0].columns
         assert outputs.mode_amplitude(coarse["t"], coarse["tau_r"]) > 0.5, integrator  # ~3 N m

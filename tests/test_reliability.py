@@ -52,7 +52,6 @@ from auv_mj.scenario import DEFAULTS, ScenarioError, load_table, resolve
 ROOT = Path(__file__).resolve().parents[1]
 QUIET = ["--quiet", "--no-record"]
 DT = DEFAULTS["simulation"]["timestep"]  # the default step; counts below follow from it
-LOG_EVERY = round(DEFAULTS["simulation"]["log_interval"] / DT)
 
 
 def steps_to(t: float) -> int:
@@ -233,6 +232,7 @@ def _full_case1() -> dict:
 
 
 CASE1 = _full_case1()
+LOG_EVERY = resolve(CASE1).log_every  # steps between logged rows at the default
 LEAVES = [(k,) for k, v in CASE1.items() if not isinstance(v, dict)] + [
     (section, k) for section, v in CASE1.items() if isinstance(v, dict) for k in v
 ]
