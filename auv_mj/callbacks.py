@@ -12,6 +12,12 @@ the only handler registered it is installed as the callback itself, which saves 
 call and a dictionary look-up at every evaluation (four per RK4 step); as soon as a second
 simulation registers, the dispatcher takes over again.
 
+A compiled (native) handler is registered with its C function pointer
+(:func:`register_native`): while every registered handler is native, that pointer itself is
+MuJoCo's callback, so stepping never enters Python (the compiled callback finds its own
+simulation through the ``mjData``, see :mod:`auv_mj.native.hydro`); next to a Python handler
+the dispatcher calls it through ctypes, slower but still correct.
+
 The callback is installed while at least one handler is registered and removed when the
 last one leaves (:func:`register` / :func:`unregister`, or the :func:`registered` context
 manager, which also removes it when the body raises). While any Python callback is
@@ -21,6 +27,8 @@ installed MuJoCo cannot compile models ("Python exception raised"), so compile i
 
 from __future__ import annotations
 
+import functools
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
@@ -30,7 +38,18 @@ Handler = Callable[[mujoco.MjModel, mujoco.MjData], None]
 
 _handlers: dict[int, Handler] = {}
 _guarded: set[int] = set()  # ids of data whose handler checks the MjData itself
+_native: dict[int, object] = {}  # ids of data whose handler is compiled -> its C pointer
 _installed: Handler | None = None  # what auv-mj last installed (dispatcher or a handler)
+_lock = threading.RLock()  # registrations from several threads (threaded sweeps)
+
+
+def _locked(fn):
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with _lock:
+            return fn(*args, **kwargs)
+
+    return wrapper
 
 
 class CallbackError(RuntimeError):
@@ -50,6 +69,9 @@ def _wanted() -> Handler | None:
     dispatcher."""
     if not _handlers:
         return None
+    pointers = set(map(id, _native.values()))
+    if len(_native) == len(_handlers) and len(pointers) == 1:
+        return next(iter(_native.values()))  # type: ignore[return-value]
     if len(_handlers) == 1:
         ((key, handler),) = _handlers.items()
         if key in _guarded:
@@ -58,7 +80,9 @@ def _wanted() -> Handler | None:
 
 
 def _ours(current: object) -> bool:
-    return current is not None and (current is _installed or current is _dispatch)
+    return current is not None and (
+        current is _installed or current is _dispatch or any(current is p for p in _native.values())
+    )
 
 
 def _foreign_error(current: object) -> CallbackError:
@@ -85,12 +109,14 @@ def installed() -> bool:
     return _ours(mujoco.get_mjcb_control())
 
 
+@_locked
 def ensure_installed() -> None:
     """Install auv-mj's callback if handlers are registered and it is missing (cheap check)."""
     if _handlers and mujoco.get_mjcb_control() is not _installed:
         _sync()
 
 
+@_locked
 def register(data: mujoco.MjData, handler: Handler, *, guarded: bool = False) -> None:
     """Route callbacks for ``data`` to ``handler``; installs the callback if needed.
 
@@ -103,6 +129,7 @@ def register(data: mujoco.MjData, handler: Handler, *, guarded: bool = False) ->
         raise _foreign_error(current)
     key = id(data)
     _handlers[key] = handler
+    _native.pop(key, None)
     if guarded:
         _guarded.add(key)
     else:
@@ -110,6 +137,27 @@ def register(data: mujoco.MjData, handler: Handler, *, guarded: bool = False) ->
     _sync()
 
 
+@_locked
+def register_native(data: mujoco.MjData, pointer) -> None:
+    """Route callbacks for ``data`` to the compiled handler ``pointer`` (a ctypes function
+    pointer ``void(const mjModel*, mjData*)`` that returns at once for any other data).
+    Raises :class:`CallbackError`, registering nothing, if a foreign callback is installed.
+    """
+    current = mujoco.get_mjcb_control()
+    if current is not None and not _ours(current):
+        raise _foreign_error(current)
+
+    def through_ctypes(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        pointer(m._address, d._address)  # next to Python handlers, from the dispatcher
+
+    key = id(data)
+    _handlers[key] = through_ctypes
+    _guarded.discard(key)
+    _native[key] = pointer
+    _sync()
+
+
+@_locked
 def unregister(data: mujoco.MjData) -> None:
     """Stop routing ``data``; removes the callback when no handler is left. Idempotent.
 
@@ -119,7 +167,10 @@ def unregister(data: mujoco.MjData) -> None:
     key = id(data)
     _handlers.pop(key, None)
     _guarded.discard(key)
-    if _ours(mujoco.get_mjcb_control()):
+    was_native = _native.pop(key, None)
+    if was_native is not None and mujoco.get_mjcb_control() is was_native:
+        _sync()
+    elif _ours(mujoco.get_mjcb_control()):
         _sync()
     elif not _handlers:
         _installed = None

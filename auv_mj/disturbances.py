@@ -91,6 +91,7 @@ class Disturbance:
         self._rows = self._samples.tolist()
         self._ts, self._last = float(params.noise_sample_time), len(self._rows) - 1
         self._held: Vec3 = (0.0, 0.0, 0.0)
+        self._latch = None  # also hand each held sample to this (a compiled plant's context)
         self.of_f = self._make_of_f()
 
     def noise_at(self, t: float) -> Vec3:
@@ -102,6 +103,20 @@ class Disturbance:
     def hold(self, t: float) -> None:
         """Latch the noise sample for the step starting at t (the step's inputs are held)."""
         self._held = self.noise_at(t)
+        if self._latch is not None:
+            self._latch(self._held)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """The noise samples (gain x eps, N and N m), one row per sample time Ts."""
+        return self._samples
+
+    def latch_into(self, sink) -> None:
+        """Also hand every held sample to ``sink(sample)`` (None: stop): how the compiled
+        hydrodynamics (:mod:`auv_mj.native.hydro`) see the noise the Python loop holds."""
+        self._latch = sink
+        if sink is not None:
+            sink(self._held)
 
     def _make_of_f(self):
         # eq. (40) with its coefficients bound as plain floats: it runs at every RK4 stage.

@@ -32,6 +32,7 @@ import numpy as np
 
 from auv_mj import callbacks, vehicles
 from auv_mj.hydro import body_force, planar_force
+from auv_mj.integrators import ENGINES
 from auv_mj.params import VehicleParams
 
 Disturbance = Callable[[float, tuple[float, ...]], tuple[float, ...]]
@@ -116,6 +117,7 @@ class Hydrodynamics:
         """The model's body-frame velocity components, as indices into (u, v, w, p, q, r):
         what ``nu`` holds for the disturbance, :meth:`set_current` and the plant's state."""
         self._rigid = _rigid_diagonal(model, data)
+        self.native = None  # a native.hydro.Context once enable_native() was called
         self._current = [0.0] * 6  # nu_c, 6-DOF order; mutated in place, the handlers read it
         self._current_planar = [0.0, 0.0, 0.0]  # its (u_c, v_c, r_c), for the planar handler
         self.set_disturbance(None)
@@ -151,6 +153,46 @@ class Hydrodynamics:
         self._current_planar[:] = (full[0], full[1], full[5])
         if self.planar:
             self._set_planar_moving(any(x != 0.0 for x in self._current_planar))
+        if self.native is not None:
+            self.native.set_current(tuple(self._current_planar))
+
+    # --- the compiled handler ------------------------------------------------------------
+    def enable_native(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Give this simulation the compiled handler of :mod:`auv_mj.native.hydro` (the same
+        formula as the planar handler; the model must have been compiled with its userdata
+        slots, as ``Plant.load(engine="native")`` does). Planar hull only."""
+        if not self.planar:
+            raise ValueError(
+                "the native hydrodynamics handle the planar hull only; this model is general "
+                "(use engine 'python')"
+            )
+        from auv_mj.native.hydro import Context  # numba is imported only when asked for
+
+        self.native = Context(model, data, self._rigid, self.params)
+        self.native.set_current(tuple(self._current_planar))
+        self._sync_native_disturbance()
+
+    @property
+    def native_ready(self) -> bool:
+        """True when the compiled handler runs this simulation's hydrodynamics: enabled, and
+        the disturbance has a compiled form (none, a constant, eq. (40))."""
+        return self.native is not None and self._native_disturbance
+
+    def _sync_native_disturbance(self) -> None:
+        self._native_disturbance = False
+        native = self.native
+        if native is None:
+            return
+        if not self._disturbed:
+            native.set_constant(None)
+            self._native_disturbance = True
+        elif self._constant is not None:
+            native.set_constant(self._constant)
+            self._native_disturbance = True
+        elif self._disturbance_f is not None and hasattr(self._disturbance, "latch_into"):
+            native.set_eq40(self._disturbance.params)
+            self._disturbance.latch_into(native.hold)
+            self._native_disturbance = True
 
     # --- the disturbance -----------------------------------------------------------------
     @property
@@ -163,8 +205,15 @@ class Hydrodynamics:
     def disturbance(self, disturbance: Disturbance | None) -> None:
         self.set_disturbance(disturbance)
 
-    def set_disturbance(self, disturbance: Disturbance | None) -> None:
-        """tau_d(t, nu), or None for none. See :meth:`Plant.set_disturbance`."""
+    def set_disturbance(
+        self, disturbance: Disturbance | None, constant: tuple[float, ...] | None = None
+    ) -> None:
+        """tau_d(t, nu), or None for none. See :meth:`Plant.set_disturbance`. ``constant``:
+        the value a constant ``disturbance`` always returns (for the compiled handler)."""
+        previous = getattr(self, "_disturbance", None)
+        if previous is not None and hasattr(previous, "latch_into"):
+            previous.latch_into(None)
+        self._constant = constant
         zero = (0.0,) * len(self.nu_index)
         self._disturbance: Disturbance = (
             (lambda t, nu: zero) if disturbance is None else disturbance
@@ -183,6 +232,8 @@ class Hydrodynamics:
             # (the MJCF's rigid mass and inertia are the params'), so hand them over instead
             # of letting the disturbance evaluate the hydrodynamics a second time.
             self._disturbance_f = of_f
+        if self.native is not None:
+            self._sync_native_disturbance()
 
     def _fail(self, d: mujoco.MjData, exc: Exception) -> callbacks.CallbackError:
         return callbacks.CallbackError(
@@ -344,6 +395,7 @@ class Plant:
         model: mujoco.MjModel,
         params: VehicleParams,
         vehicle: vehicles.Vehicle | str = "remus100",
+        engine: str = "python",
     ) -> Plant:
         if cls is Plant and not _is_planar(model, _body_id(model, vehicles.resolve(vehicle))):
             cls = GeneralPlant  # the subclass for this model, as pathlib.Path picks its flavour
@@ -354,12 +406,17 @@ class Plant:
         model: mujoco.MjModel,
         params: VehicleParams,
         vehicle: vehicles.Vehicle | str = "remus100",
+        engine: str = "python",
     ):
         self.vehicle = vehicles.resolve(vehicle)
         self.model = model
         self.data = mujoco.MjData(model)
         self.params = params
         self.hydro = Hydrodynamics(model, self.data, params, _body_name(model, self.vehicle))
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+        if engine == "native":
+            self.hydro.enable_native(model, self.data)
         self._ctrl = self.data.ctrl
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self.actuators = _actuator_names(model, self.vehicle)
@@ -379,6 +436,7 @@ class Plant:
         integrator: str | None = None,
         input_limits: Sequence[float] | None = None,
         path: str | Path | None = None,
+        engine: str = "python",
     ) -> Plant:
         """Compile the vehicle's MJCF and apply ``params`` (mass, yaw inertia) to it.
 
@@ -388,13 +446,22 @@ class Plant:
         (default: the MJCF's). input_limits: one bound per actuator (REMUS 100: tau_u_max N,
         tau_r_max N m) to clamp the actuators, or None for unlimited inputs. path: another
         MJCF to compile instead of the vehicle's (it must have the vehicle's body and
-        actuators; its joints are its own).
+        actuators; its joints are its own). engine: ``"python"`` (the reference handler) or
+        ``"native"`` (the compiled one of :mod:`auv_mj.native.hydro`, planar hull only, while
+        the disturbance has a compiled form; :attr:`hydro_engine` says which one steps).
         """
         v = vehicles.resolve(vehicle)
         if params is None:
             params = v.params
         with callbacks.suspended():  # compiling fails while a Python callback is installed
-            model = mujoco.MjModel.from_xml_path(str(path or v.mjcf))
+            if engine == "native":  # the same model with the native handler's userdata slots
+                from auv_mj.native.hydro import RESERVED
+
+                spec = mujoco.MjSpec.from_file(str(path or v.mjcf))
+                spec.nuserdata += RESERVED
+                model = spec.compile()
+            else:
+                model = mujoco.MjModel.from_xml_path(str(path or v.mjcf))
         if path is None:
             joints = tuple(model.joint(i).name for i in range(model.njnt))
             if joints != v.joints:
@@ -415,7 +482,7 @@ class Plant:
                     f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}"
                 )
             model.opt.integrator = INTEGRATORS[integrator]
-        plant = cls(model, params, v)
+        plant = cls(model, params, v, engine)
         plant.set_input_limits(input_limits)
         return plant
 
@@ -459,7 +526,7 @@ class Plant:
             if len(const) != n:
                 names = ", ".join(f"tau_d along {NU_NAMES[i]}" for i in self.hydro.nu_index)
                 raise ValueError(f"disturbance must be {n} numbers ({names}), got {const!r}")
-            self.hydro.set_disturbance(lambda t, nu: const)
+            self.hydro.set_disturbance(lambda t, nu: const, constant=const)
 
     def set_current(self, nu_c: Sequence[float] | None) -> None:
         """The water's body-frame velocity nu_c (planar: (u_c, v_c, r_c)), or None for still
@@ -480,6 +547,8 @@ class Plant:
     ) -> None:
         """Set earth-frame pose (x, y, psi) and body-frame velocity (u, v, r); zero inputs."""
         mujoco.mj_resetData(self.model, self.data)
+        if self.hydro.native is not None:
+            self.hydro.native.attach()  # mj_resetData cleared the userdata tag
         x, y, psi = (float(p) for p in pose)
         u, v, r = (float(p) for p in velocity)
         c, s = math.cos(psi), math.sin(psi)
@@ -533,9 +602,23 @@ class Plant:
         self._ctrl[:] = inputs
 
     # --- stepping ------------------------------------------------------------------------
+    @property
+    def hydro_engine(self) -> str:
+        """``"native"`` when the compiled handler steps this plant, else ``"python"``."""
+        return "native" if self.hydro.native_ready else "python"
+
+    def _register(self) -> None:
+        if self.hydro.native_ready:
+            from auv_mj.native.hydro import CALLBACK
+
+            self.hydro.native.attach()  # mj_resetData clears userdata
+            callbacks.register_native(self.data, CALLBACK)
+        else:
+            callbacks.register(self.data, self.hydro.handler, guarded=True)
+
     def __enter__(self) -> Plant:
         if self._depth == 0:
-            callbacks.register(self.data, self.hydro.handler, guarded=True)
+            self._register()
         self._depth += 1
         return self
 
@@ -549,7 +632,7 @@ class Plant:
         """Advance n timesteps. On any error the callback is removed before re-raising."""
         temporary = self._depth == 0
         if temporary:
-            callbacks.register(self.data, self.hydro.handler, guarded=True)
+            self._register()
         else:
             callbacks.ensure_installed()
         try:
@@ -574,8 +657,9 @@ class GeneralPlant(Plant):
         model: mujoco.MjModel,
         params: VehicleParams,
         vehicle: vehicles.Vehicle | str = "remus100",
+        engine: str = "python",
     ):
-        super().__init__(model, params, vehicle)
+        super().__init__(model, params, vehicle, engine)
         self._scratch = mujoco.MjData(model)  # kinematics for :attr:`state`, not self.data's
 
     def reset(

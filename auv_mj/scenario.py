@@ -23,7 +23,7 @@ from typing import Any
 from auv_mj import controllers, inputs, vehicles
 from auv_mj.controllers.base import ControlContext, Controller, ParamError
 from auv_mj.disturbances import DisturbanceParams
-from auv_mj.integrators import INTEGRATOR_NAMES
+from auv_mj.integrators import ENGINES, INTEGRATOR_NAMES
 from auv_mj.params import REMUS100, VehicleParams
 from auv_mj.textio import NAME, dumps_toml, suggest
 from auv_mj.trajectories import TRAJECTORIES
@@ -61,7 +61,12 @@ DEFAULTS: dict[str, Any] = {
         f.name: list(f.default) if isinstance(f.default, tuple) else f.default
         for f in fields(DisturbanceParams)
     },
-    "simulation": {"timestep": 0.005, "integrator": "euler", "log_interval": 0.05},
+    "simulation": {
+        "timestep": 0.005,
+        "integrator": "euler",
+        "log_interval": 0.05,
+        "engine": "native",
+    },
     "vehicle": {
         "model": DEFAULT_VEHICLE,
         **dataclasses.asdict(vehicles.get(DEFAULT_VEHICLE).params),
@@ -248,6 +253,12 @@ class Scenario:
         return self.table["simulation"]["integrator"]
 
     @property
+    def engine(self) -> str:
+        """``"native"`` (the compiled loop, where every component has a compiled form, else
+        the Python loop with the compiled hydrodynamics) or ``"python"`` (the reference)."""
+        return self.table["simulation"]["engine"]
+
+    @property
     def log_every(self) -> int:
         """Steps between logged samples (log_interval / timestep, an integer >= 1)."""
         return round(self.table["simulation"]["log_interval"] / self.timestep)
@@ -388,6 +399,10 @@ def _validate(t: dict) -> None:
         raise ScenarioError(
             f"'simulation.integrator' must be one of {sorted(INTEGRATOR_NAMES)}, "
             f"got {sim['integrator']!r}"
+        )
+    if sim["engine"] not in ENGINES:
+        raise ScenarioError(
+            f"'simulation.engine' must be one of {list(ENGINES)}, got {sim['engine']!r}"
         )
     dt = sim["timestep"]
     if not dt > 0:

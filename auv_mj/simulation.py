@@ -83,6 +83,8 @@ class RunResult:
     total_variation: tuple[float, float] = (0.0, 0.0)  # sum |delta tau| over all steps
     summary: MetricsAccumulator | None = None
     extra: dict = field(default_factory=dict)
+    engine: tuple[str, str] = ("python", "python")
+    """(loop, hydrodynamics): which of them ran compiled (``native``) or in Python."""
 
     @property
     def sim_time(self) -> float:
@@ -141,6 +143,7 @@ def run(
             timestep=dt,
             integrator=scenario.integrator,
             input_limits=scenario.input_limits,
+            engine=hydro_engine(scenario),
         )
     vehicle = plant.params
     disturbance = Disturbance(scenario.disturbance, vehicle, scenario.t_end)
@@ -185,8 +188,11 @@ def run(
         if rows == 0:
             return
         full = buf[:rows]
-        block = {name: full[:, i] for i, name in enumerate(names)}
         buf, rows = np.empty((BLOCK_ROWS, width)), 0
+        emit(full)
+
+    def emit(full: np.ndarray) -> None:
+        block = {name: full[:, i] for i, name in enumerate(names)}
         summary(block)
         if kept is not None:
             kept.append(full)
@@ -215,6 +221,7 @@ def run(
             limit_time=(over_u * dt, over_r * dt),
             total_variation=(tv_u, tv_r),
             summary=summary,
+            engine=engines,
         )
 
     k = 0
@@ -224,70 +231,109 @@ def run(
     mj_warnings: list[str] = []
     previous_warning_handler = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(mj_warnings.append)
+    compiled = None
+    if scenario.engine == "native" and plant.hydro_engine == "native":
+        from auv_mj.native import loop as native_loop
+
+        if native_loop.missing(controller, trajectory, disturbance, plant) is None:
+            compiled = native_loop.Compiled(
+                plant, controller, params, trajectory, disturbance, scenario, width
+            )
+    engines = ("native" if compiled is not None else "python", plant.hydro_engine)
     try:
         with plant:
-            for k in range(n_steps):
-                t = k * dt
-                meas = plant.state
-                x, y, psi, u, v, r = meas
-                reset = bad_pos.number + bad_acc.number != warned
-                if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset:
-                    status = "diverged"
-                    message = _divergence_message(t, meas, reset)
-                    if reset and mj_warnings:
-                        message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
-                    break
-                ref = trajectory.sample(t)
-                disturbance.hold(t)
-                command, cstate, info = step_controller(meas, ref, cstate, params, dt)
-                tau_u, tau_r = command
-                if limits is not None:
-                    tau_u = min(max(tau_u, -limits[0]), limits[0])
-                    tau_r = min(max(tau_r, -limits[1]), limits[1])
-                if not (abs(tau_u) < INPUT_LIMIT and abs(tau_r) < INPUT_LIMIT):  # also NaN
-                    status = "diverged"
-                    message = (
-                        f"the controller's command ran away at t = {t:.3f} s (tau_u, tau_r = "
-                        f"{_fmt(tau_u, tau_r)}; state finite); likely cause: controller gains too "
-                        "large for the timestep (its own states advance by forward Euler): "
-                        "lower the gains or simulation.timestep"
-                    )
-                    break
-                plant.set_input(tau_u, tau_r)
-                # per-step metrics: time above the limits, total variation (chattering)
-                if abs(tau_u) > u_max:
-                    over_u += 1
-                if abs(tau_r) > r_max:
-                    over_r += 1
-                if prev_u is not None:
-                    tv_u += abs(tau_u - prev_u)
-                    tv_r += abs(tau_r - prev_r)
-                prev_u, prev_r = tau_u, tau_r
-
-                if k % log_every == 0:
-                    c, s = math.cos(psi), math.sin(psi)
-                    x_r, y_r = x + ell * c, y + ell * s
-                    psi_d = ref.psi_d
-                    d1, d2, d3 = disturbance(t, (u, v, r))
-                    row = [
-                        t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
-                        math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
-                        wrap_angle(psi - psi_d), d1, d2, d3,
-                    ]  # fmt: skip
-                    ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
-                    row += log_controller(info, params, ctx)
-                    buf[rows] = row
-                    rows += 1
-                    if rows == BLOCK_ROWS:
+            if compiled is not None:
+                k = 0
+                step_first = False
+                next_report = 0
+                polled = stop is not None or progress is not None
+                while True:
+                    start = rows
+                    k, rows, code = compiled.advance(step_first, k, buf, rows, poll_every, polled)
+                    compiled.finish(buf, start, rows)
+                    step_first = True
+                    t = k * dt
+                    if code == native_loop.FULL:
                         flush()
-                if progress is not None and k % report_every == 0:
-                    progress(t)
-                if stop is not None and k % poll_every == 0 and stop():
-                    status, message = "interrupted", f"interrupted at t = {t:.3f} s"
-                    break
-                mj_step(model, data)
-            else:
-                k = n_steps
+                    elif code in (native_loop.DIVERGED, native_loop.RESET):
+                        meas = tuple(compiled.out[:6].tolist())
+                        status = "diverged"
+                        reset = code == native_loop.RESET
+                        message = _divergence_message(t, meas, reset)
+                        if reset and mj_warnings:
+                            message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
+                        break
+                    elif code == native_loop.RUNAWAY:
+                        status = "diverged"
+                        message = _runaway_message(t, *compiled.out[:2].tolist())
+                        break
+                    if code == native_loop.DONE:
+                        break
+                    if progress is not None and k >= next_report:
+                        progress(t)
+                        next_report = k + report_every
+                    if stop is not None and k % poll_every == 0 and stop():
+                        status, message = "interrupted", f"interrupted at t = {t:.3f} s"
+                        break
+                over_u, over_r, tv_u, tv_r = compiled.accumulated()
+            else:  # the Python loop: the reference, and any component
+                for k in range(n_steps):
+                    t = k * dt
+                    meas = plant.state
+                    x, y, psi, u, v, r = meas
+                    reset = bad_pos.number + bad_acc.number != warned
+                    if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset:
+                        status = "diverged"
+                        message = _divergence_message(t, meas, reset)
+                        if reset and mj_warnings:
+                            message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
+                        break
+                    ref = trajectory.sample(t)
+                    disturbance.hold(t)
+                    command, cstate, info = step_controller(meas, ref, cstate, params, dt)
+                    tau_u, tau_r = command
+                    if limits is not None:
+                        tau_u = min(max(tau_u, -limits[0]), limits[0])
+                        tau_r = min(max(tau_r, -limits[1]), limits[1])
+                    if not (abs(tau_u) < INPUT_LIMIT and abs(tau_r) < INPUT_LIMIT):  # also NaN
+                        status = "diverged"
+                        message = _runaway_message(t, tau_u, tau_r)
+                        break
+                    plant.set_input(tau_u, tau_r)
+                    # per-step metrics: time above the limits, total variation (chattering)
+                    if abs(tau_u) > u_max:
+                        over_u += 1
+                    if abs(tau_r) > r_max:
+                        over_r += 1
+                    if prev_u is not None:
+                        tv_u += abs(tau_u - prev_u)
+                        tv_r += abs(tau_r - prev_r)
+                    prev_u, prev_r = tau_u, tau_r
+
+                    if k % log_every == 0:
+                        c, s = math.cos(psi), math.sin(psi)
+                        x_r, y_r = x + ell * c, y + ell * s
+                        psi_d = ref.psi_d
+                        d1, d2, d3 = disturbance(t, (u, v, r))
+                        row = [
+                            t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
+                            math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
+                            wrap_angle(psi - psi_d), d1, d2, d3,
+                        ]  # fmt: skip
+                        ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
+                        row += log_controller(info, params, ctx)
+                        buf[rows] = row
+                        rows += 1
+                        if rows == BLOCK_ROWS:
+                            flush()
+                    if progress is not None and k % report_every == 0:
+                        progress(t)
+                    if stop is not None and k % poll_every == 0 and stop():
+                        status, message = "interrupted", f"interrupted at t = {t:.3f} s"
+                        break
+                    mj_step(model, data)
+                else:
+                    k = n_steps
     except OutputError:
         raise
     except Exception as exc:
@@ -300,6 +346,25 @@ def run(
         mujoco.set_mju_user_warning(previous_warning_handler)
     flush()
     return result(k)
+
+
+def _runaway_message(t: float, tau_u: float, tau_r: float) -> str:
+    return (
+        f"the controller's command ran away at t = {t:.3f} s (tau_u, tau_r = "
+        f"{_fmt(tau_u, tau_r)}; state finite); likely cause: controller gains too "
+        "large for the timestep (its own states advance by forward Euler): "
+        "lower the gains or simulation.timestep"
+    )
+
+
+def hydro_engine(scenario: Scenario) -> str:
+    """The hydrodynamics handler a run of ``scenario`` gets: ``native`` when it asks for the
+    native engine and compiled code can run here (:func:`auv_mj.native.problem`)."""
+    if scenario.engine != "native":
+        return "python"
+    from auv_mj import native
+
+    return "native" if native.problem() is None else "python"
 
 
 def _divergence_message(t: float, meas, unstable: bool) -> str:

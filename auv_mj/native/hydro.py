@@ -1,0 +1,193 @@
+"""The compiled hydrodynamics callback of the planar hull, dispatched per simulation.
+
+One C function (:data:`callback`, a ``numba.cfunc``) serves every simulation in the process:
+MuJoCo's ``mjcb_control`` pointer is process-global, so the function finds its simulation
+through the ``mjData`` it is handed. A model compiled for the native engine has
+:data:`RESERVED` extra ``userdata`` slots at the end (:mod:`auv_mj.plant` adds them):
+``userdata[n-2]`` holds :data:`TAG` and ``userdata[n-1]`` the address of a float64 context
+array (:class:`Context`) with the addresses of ``qpos``, ``qvel`` and the force arrays, the
+coefficients, the current and the disturbance's state. The callback does nothing for an
+``mjData`` without the tag (another simulation's, or a Python-engine one), keeps no state of
+its own, and is therefore safe for any number of threads stepping different ``mjData`` at
+once.
+
+:func:`planar` is :meth:`auv_mj.plant.Hydrodynamics._make_planar`'s handler statement for
+statement (``tests/test_native.py`` holds the two equal); the disturbance is none, a
+constant, or eq. (40) on the f of eq. (3) the solve computes, with the noise sample the loop
+latches into the context at the start of every step (as
+:meth:`auv_mj.disturbances.Disturbance.hold` does).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import mujoco
+import numpy as np
+from numba import cfunc, types
+
+from auv_mj.native import ffi, kernels
+from auv_mj.native.compile import (
+    TIME_OFFSET,
+    USERDATA_OFFSET,
+    as_address,
+    doubles,
+    int32_at,
+    int64_at,
+    jit,
+    mj_fwdActuation,
+)
+
+TAG = 4.0e15 + 77.0  # userdata[n-2] of a simulation with native hydrodynamics
+RESERVED = 2  # userdata slots a native model appends: the tag, the context's address
+NUSERDATA_OFFSET = ffi.model_offset()
+
+# context layout (float64 slots; addresses stored exactly as floats, see ffi.exact_address)
+QPOS, QVEL, PASSIVE, APPLIED, ACTUATOR = 0, 1, 2, 3, 4  # addresses
+M_LIN, M_ROT, INV_U, INV_V, INV_R = 5, 6, 7, 8, 9
+MOVING, CURRENT = 10, 11  # flag; (u_c, v_c, r_c)
+MODE, CONSTANT = 14, 15  # disturbance mode; a constant tau_d (3)
+NOISE = 18  # the held noise sample (3)
+VEHICLE = 24  # kernels.pack_vehicle
+DISTURBANCE = VEHICLE + kernels.VEHICLE_SIZE  # kernels.pack_disturbance
+SIZE = DISTURBANCE + kernels.DISTURBANCE_SIZE
+NO_DISTURBANCE, CONSTANT_DISTURBANCE, EQ40 = 0.0, 1.0, 2.0
+
+
+@jit
+def planar(m, d, ctx):
+    """:meth:`auv_mj.plant.Hydrodynamics._make_planar`'s ``planar`` handler, compiled."""
+    mj_fwdActuation(m, d)
+    qpos = doubles(np.int64(ctx[QPOS]), 3)
+    qvel = doubles(np.int64(ctx[QVEL]), 3)
+    passive = doubles(np.int64(ctx[PASSIVE]), 3)
+    applied = doubles(np.int64(ctx[APPLIED]), 3)
+    actuator = doubles(np.int64(ctx[ACTUATOR]), 3)
+    vp = ctx[VEHICLE:DISTURBANCE]
+    m_lin = ctx[M_LIN]
+    inv_u, inv_v, inv_r = ctx[INV_U], ctx[INV_V], ctx[INV_R]
+    psi = qpos[2]
+    xd, yd, r = qvel[0], qvel[1], qvel[2]
+    c, s = math.cos(psi), math.sin(psi)
+    u = c * xd + s * yd
+    v = -s * xd + c * yd
+    p0, p1, p2 = passive[0], passive[1], passive[2]
+    fx, fy, fn = (
+        p0 + applied[0] + actuator[0],
+        p1 + applied[1] + actuator[1],
+        (p2 + applied[2] + actuator[2]),
+    )
+    fbu, fbv = c * fx + s * fy, -s * fx + c * fy
+    if ctx[MOVING] != 0.0:  # hydrodynamics on nu_r = nu - nu_c
+        hx, hy, hn = kernels.planar_force(
+            u - ctx[CURRENT], v - ctx[CURRENT + 1], r - ctx[CURRENT + 2], vp
+        )
+    else:
+        hx, hy, hn = kernels.planar_force(u, v, r, vp)
+    f_u = (hx + m_lin * v * r) * inv_u
+    f_v = (hy - m_lin * u * r) * inv_v
+    f_r = hn * inv_r
+    mode = ctx[MODE]
+    if mode == EQ40:
+        t = doubles(as_address(d) + TIME_OFFSET, 1)[0]
+        d1, d2, d3 = kernels.eq40(
+            t, f_u, f_v, f_r, ctx[DISTURBANCE:SIZE], ctx[NOISE], ctx[NOISE + 1], ctx[NOISE + 2]
+        )
+    elif mode == CONSTANT_DISTURBANCE:
+        d1, d2, d3 = ctx[CONSTANT], ctx[CONSTANT + 1], ctx[CONSTANT + 2]
+    else:
+        d1 = d2 = d3 = 0.0
+    u_dot = f_u + (fbu + d1) * inv_u
+    v_dot = f_v + (fbv + d2) * inv_v
+    r_dot = f_r + (fn + d3) * inv_r
+    bx = hx + d1 - vp[0] * u_dot
+    by = hy + d2 - vp[1] * v_dot
+    passive[0] = p0 + c * bx - s * by
+    passive[1] = p1 + s * bx + c * by
+    passive[2] = p2 + hn + d3 - vp[2] * r_dot
+
+
+@jit
+def context_address(m, d):
+    """The context address of a native simulation's ``mjData``, or 0 for any other."""
+    n = int32_at(as_address(m) + NUSERDATA_OFFSET)
+    if n < RESERVED:
+        return np.int64(0)
+    userdata = doubles(int64_at(as_address(d) + USERDATA_OFFSET), n)
+    if userdata[n - 2] != TAG:
+        return np.int64(0)
+    return np.int64(userdata[n - 1])
+
+
+@cfunc(types.void(types.voidptr, types.voidptr), nogil=True, cache=True, error_model="numpy")
+def callback(m, d):
+    """MuJoCo's ``mjcb_control``: the planar hydrodynamics of a tagged simulation."""
+    address = context_address(m, d)
+    if address != 0:
+        planar(m, d, doubles(address, SIZE))
+
+
+CALLBACK = ctypes.cast(callback.address, ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p))
+"""The callback as a ctypes function pointer, for ``mujoco.set_mjcb_control``."""
+
+
+class Context:
+    """The context array of one simulation, tagged into its ``mjData.userdata``.
+
+    Built from the Python handler's own values (:class:`auv_mj.plant.Hydrodynamics`), so both
+    engines read one set of coefficients. Keep the object alive while the data steps (the
+    plant holds it); :meth:`detach` removes the tag.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, rigid, params) -> None:
+        n = model.nuserdata
+        if n < RESERVED:
+            raise ValueError("the model has no userdata slots for the native hydrodynamics")
+        self.data = data
+        ctx = np.zeros(SIZE)
+        for slot, array in (
+            (QPOS, data.qpos), (QVEL, data.qvel), (PASSIVE, data.qfrc_passive),
+            (APPLIED, data.qfrc_applied), (ACTUATOR, data.qfrc_actuator),
+        ):  # fmt: skip
+            ctx[slot] = ffi.exact_address(array.ctypes.data)
+        m_lin, m_rot = rigid
+        a1, a2, _, _, _, a6 = params.added_mass
+        ctx[M_LIN], ctx[M_ROT] = m_lin, m_rot
+        ctx[INV_U], ctx[INV_V], ctx[INV_R] = (
+            1.0 / (m_lin + a1), 1.0 / (m_lin + a2), 1.0 / (m_rot + a6),
+        )  # fmt: skip
+        ctx[VEHICLE:DISTURBANCE] = kernels.pack_vehicle(params)
+        self.array = ctx
+        self.attach()
+
+    def attach(self) -> None:
+        """Tag the data (again: ``mj_resetData`` clears userdata)."""
+        n = self.data.userdata.shape[0]
+        self.data.userdata[n - 2] = TAG
+        self.data.userdata[n - 1] = ffi.exact_address(self.array.ctypes.data)
+
+    def detach(self) -> None:
+        n = self.data.userdata.shape[0]
+        self.data.userdata[n - 2 :] = 0.0
+
+    def set_current(self, current: tuple[float, float, float]) -> None:
+        self.array[CURRENT : CURRENT + 3] = current
+        self.array[MOVING] = 1.0 if any(x != 0.0 for x in current) else 0.0
+
+    def set_constant(self, tau_d: tuple[float, float, float] | None) -> None:
+        """A constant tau_d (None: none)."""
+        if tau_d is None:
+            self.array[MODE] = NO_DISTURBANCE
+        else:
+            self.array[MODE] = CONSTANT_DISTURBANCE
+            self.array[CONSTANT : CONSTANT + 3] = tau_d
+
+    def set_eq40(self, disturbance_params) -> None:
+        """eq. (40) with ``disturbance_params``' coefficients; the noise through :meth:`hold`."""
+        self.array[MODE] = EQ40
+        self.array[DISTURBANCE:SIZE] = kernels.pack_disturbance(disturbance_params)
+
+    def hold(self, noise: tuple[float, float, float]) -> None:
+        """Latch the noise sample for the coming step (what the Python loop held)."""
+        self.array[NOISE : NOISE + 3] = noise
