@@ -102,9 +102,10 @@ class Disturbance:
 
     def hold(self, t: float) -> None:
         """Latch the noise sample for the step starting at t (the step's inputs are held)."""
-        self._held = self.noise_at(t)
-        if self._latch is not None:
-            self._latch(self._held)
+        held = self.noise_at(t)
+        if self._latch is not None and held != self._held:  # a new sample every Ts only
+            self._latch(held)
+        self._held = held
 
     @property
     def samples(self) -> np.ndarray:

@@ -159,8 +159,8 @@ class Hydrodynamics:
     # --- the compiled handler ------------------------------------------------------------
     def enable_native(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Give this simulation the compiled handler of :mod:`auv_mj.native.hydro` (the same
-        formula as the planar handler; the model must have been compiled with its userdata
-        slots, as ``Plant.load(engine="native")`` does). Planar hull only."""
+        formula as the planar handler; the model must have been compiled with its numeric tag
+        slot, as ``Plant.load(engine="native")`` does). Planar hull only."""
         if not self.planar:
             raise ValueError(
                 "the native hydrodynamics handle the planar hull only; this model is general "
@@ -179,6 +179,8 @@ class Hydrodynamics:
         return self.native is not None and self._native_disturbance
 
     def _sync_native_disturbance(self) -> None:
+        from auv_mj.disturbances import Disturbance as Eq40  # exactly eq. (40), no subclass
+
         self._native_disturbance = False
         native = self.native
         if native is None:
@@ -189,7 +191,7 @@ class Hydrodynamics:
         elif self._constant is not None:
             native.set_constant(self._constant)
             self._native_disturbance = True
-        elif self._disturbance_f is not None and hasattr(self._disturbance, "latch_into"):
+        elif self._disturbance_f is not None and type(self._disturbance) is Eq40:
             native.set_eq40(self._disturbance.params)
             self._disturbance.latch_into(native.hold)
             self._native_disturbance = True
@@ -454,11 +456,11 @@ class Plant:
         if params is None:
             params = v.params
         with callbacks.suspended():  # compiling fails while a Python callback is installed
-            if engine == "native":  # the same model with the native handler's userdata slots
-                from auv_mj.native.hydro import RESERVED
+            if engine == "native":  # the same model with the native handler's tag slots
+                from auv_mj.native.hydro import NUMERIC, RESERVED
 
                 spec = mujoco.MjSpec.from_file(str(path or v.mjcf))
-                spec.nuserdata += RESERVED
+                spec.add_numeric(name=NUMERIC, size=RESERVED, data=[0.0] * RESERVED)
                 model = spec.compile()
             else:
                 model = mujoco.MjModel.from_xml_path(str(path or v.mjcf))
@@ -547,8 +549,6 @@ class Plant:
     ) -> None:
         """Set earth-frame pose (x, y, psi) and body-frame velocity (u, v, r); zero inputs."""
         mujoco.mj_resetData(self.model, self.data)
-        if self.hydro.native is not None:
-            self.hydro.native.attach()  # mj_resetData cleared the userdata tag
         x, y, psi = (float(p) for p in pose)
         u, v, r = (float(p) for p in velocity)
         c, s = math.cos(psi), math.sin(psi)
@@ -611,7 +611,6 @@ class Plant:
         if self.hydro.native_ready:
             from auv_mj.native.hydro import CALLBACK
 
-            self.hydro.native.attach()  # mj_resetData clears userdata
             callbacks.register_native(self.data, CALLBACK)
         else:
             callbacks.register(self.data, self.hydro.handler, guarded=True)

@@ -27,7 +27,10 @@ mj_fwdActuation = types.ExternalFunction(
     "mj_fwdActuation", types.void(types.voidptr, types.voidptr)
 )
 
-TIME_OFFSET, USERDATA_OFFSET = ffi.data_offsets()
+_OFFSETS = ffi.offsets()
+TIME_OFFSET = _OFFSETS["time"]
+BAD_QPOS_OFFSET, BAD_QACC_OFFSET = _OFFSETS["bad_qpos"], _OFFSETS["bad_qacc"]
+NNUMERICDATA_OFFSET, NUMERIC_DATA_OFFSET = _OFFSETS["nnumericdata"], _OFFSETS["numeric_data"]
 
 
 @intrinsic

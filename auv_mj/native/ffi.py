@@ -6,10 +6,10 @@ gives compiled code the same functions and the same process-global ``mjcb_contro
 bindings use. Compiled functions call ``mj_step`` and ``mj_fwdActuation`` by symbol name
 (``numba.types.ExternalFunction``), which keeps them cacheable on disk.
 
-Compiled code reaches an ``mjData`` through two of its fields only, ``time`` and
-``userdata``, and an ``mjModel`` through ``nuserdata``, whose byte offsets are found once per
-process by looking for known values in probes (each checked on a second probe of another
-size); everything else it reads
+Compiled code reads a few struct fields directly (:func:`offsets`: the model's custom
+numeric data, the data's time and two warning counters), whose byte offsets are found once
+per process by looking for known values in probes (each checked on a second probe with other
+values); everything else it reads
 (``qpos``, ``qvel``, the force arrays) it gets as addresses from a per-simulation context
 array (:mod:`auv_mj.native.hydro`). No offsets are hard-coded, so a MuJoCo release that moves
 the fields still works, and one that the probe cannot read makes :func:`problem` say so.
@@ -49,60 +49,57 @@ def load_library() -> Path:
     return path
 
 
-_PROBE = """<mujoco><size nuserdata="{n}"/><worldbody><body><joint type="slide"/>
-<geom size="0.1" mass="1"/></body></worldbody></mujoco>"""
-_SCAN_WORDS = 1 << 18  # 2 MiB: mjData's fixed part (solver statistics, timers) is ~170 KB
+_PROBE = """<mujoco><custom><numeric name="probe" size="{n}"/></custom><worldbody><body>
+<joint type="slide"/><geom size="0.1" mass="1"/></body></worldbody></mujoco>"""
+_SCAN_WORDS = 1 << 17  # 1 MiB: mjData's fixed part (solver statistics, timers) is ~170 KB
 
 
-def _probe_offsets(nuserdata: int, time_value: float) -> tuple[set[int], set[int]]:
-    model = mujoco.MjModel.from_xml_string(_PROBE.format(n=nuserdata))
+def _words(address: int, n: int, ctype) -> np.ndarray:
+    return np.ctypeslib.as_array((ctype * n).from_address(address))
+
+
+def _probe(n: int, time_value: float, warnings: tuple[int, int]):
+    model = mujoco.MjModel.from_xml_string(_PROBE.format(n=n))
     data = mujoco.MjData(model)
     data.time = time_value
-    base = data._address
-    words = np.ctypeslib.as_array((ctypes.c_int64 * _SCAN_WORDS).from_address(base))
-    target = data.userdata.ctypes.data
-    userdata = {8 * int(i) for i in np.flatnonzero(words == target)}
-    doubles = words.view(np.float64)
-    time = {8 * int(i) for i in np.flatnonzero(doubles == time_value)}
-    return userdata, time
+    bad_pos, bad_acc = mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQACC
+    data.warning[int(bad_pos)].number = warnings[0]
+    data.warning[int(bad_acc)].number = warnings[1]
+    m32 = _words(model._address, 4096, ctypes.c_int32)
+    m64 = _words(model._address, 2048, ctypes.c_int64)
+    d32 = _words(data._address, 2 * _SCAN_WORDS, ctypes.c_int32)
+    d64 = _words(data._address, _SCAN_WORDS, ctypes.c_double)
 
+    def where(words, value, size):
+        return {size * int(i) for i in np.flatnonzero(words == value)}
 
-def _probe_model_offsets(nuserdata: int) -> set[int]:
-    model = mujoco.MjModel.from_xml_string(_PROBE.format(n=nuserdata))
-    words = np.ctypeslib.as_array((ctypes.c_int32 * 4096).from_address(model._address))
-    return {4 * int(i) for i in np.flatnonzero(words == nuserdata)}
-
-
-@functools.cache
-def model_offset() -> int:
-    """Byte offset of ``mjModel.nuserdata`` (an int), found as :func:`data_offsets` finds
-    its fields: the one offset two probes with different, unusual sizes agree on."""
-    hits = _probe_model_offsets(1237) & _probe_model_offsets(2741)
-    if len(hits) != 1:
-        raise OSError(
-            f"could not locate mjModel.nuserdata in MuJoCo {mujoco.__version__} "
-            f"(candidates {sorted(hits)})"
-        )
-    return hits.pop()
+    return {
+        "nnumericdata": where(m32, n, 4),
+        "numeric_data": where(m64, model.numeric_data.ctypes.data, 8),
+        "time": where(d64, time_value, 8),
+        "bad_qpos": where(d32, warnings[0], 4),
+        "bad_qacc": where(d32, warnings[1], 4),
+    }
 
 
 @functools.cache
-def data_offsets() -> tuple[int, int]:
-    """Byte offsets of ``mjData.time`` and ``mjData.userdata`` (the pointer), found on two
-    probes of different sizes (only an offset both agree on counts); OSError if either is
-    not found exactly once."""
-    ud1, t1 = _probe_offsets(3, 1234.5678125)
-    ud2, t2 = _probe_offsets(7, 8765.4321875)
-    # The first probe may hit a neighbouring pointer that happens to be equal (an array of
-    # size zero right after userdata); the lowest common offset is the field itself.
-    userdata = sorted(ud1 & ud2)
-    time = sorted(t1 & t2)
-    if not userdata or len(time) != 1:
-        raise OSError(
-            f"could not locate mjData.time / mjData.userdata in MuJoCo {mujoco.__version__} "
-            f"(candidates {time}, {userdata})"
-        )
-    return time[0], userdata[0]
+def offsets() -> dict[str, int]:
+    """Byte offsets of the fields compiled code reads: ``mjModel.nnumericdata`` and
+    ``mjModel.numeric_data`` (the pointer), ``mjData.time`` and the counts of MuJoCo's
+    bad-position and bad-acceleration warnings. Each is the one offset two probes with
+    different, unusual values agree on; OSError if any is not found exactly once."""
+    first = _probe(1237, 1234.5678125, (918273645, 987654321))
+    second = _probe(2741, 8765.4321875, (192837465, 123456789))
+    found = {}
+    for name in first:
+        hits = first[name] & second[name]
+        if len(hits) != 1:
+            raise OSError(
+                f"could not locate {name} in MuJoCo {mujoco.__version__}'s structs "
+                f"(candidates {sorted(hits)})"
+            )
+        found[name] = hits.pop()
+    return found
 
 
 def exact_address(address: int) -> float:
@@ -124,8 +121,7 @@ def environment_problem() -> str | None:
         return f"numba is not installed ({exc})"
     try:
         load_library()
-        data_offsets()
-        model_offset()
+        offsets()
     except OSError as exc:
         return str(exc)
     return None

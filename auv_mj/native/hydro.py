@@ -2,14 +2,16 @@
 
 One C function (:data:`callback`, a ``numba.cfunc``) serves every simulation in the process:
 MuJoCo's ``mjcb_control`` pointer is process-global, so the function finds its simulation
-through the ``mjData`` it is handed. A model compiled for the native engine has
-:data:`RESERVED` extra ``userdata`` slots at the end (:mod:`auv_mj.plant` adds them):
-``userdata[n-2]`` holds :data:`TAG` and ``userdata[n-1]`` the address of a float64 context
-array (:class:`Context`) with the addresses of ``qpos``, ``qvel`` and the force arrays, the
-coefficients, the current and the disturbance's state. The callback does nothing for an
-``mjData`` without the tag (another simulation's, or a Python-engine one), keeps no state of
-its own, and is therefore safe for any number of threads stepping different ``mjData`` at
-once.
+through the ``mjModel`` and ``mjData`` it is handed. A model compiled for the native engine
+ends its custom numeric data with :data:`RESERVED` slots (the ``<numeric>`` :data:`NUMERIC`,
+added by :mod:`auv_mj.plant`): :data:`TAG`, then the address of a float64 context array
+(:class:`Context`) that holds the address of the one ``mjData`` it serves, those of ``qpos``,
+``qvel`` and the force arrays, the coefficients, the current and the disturbance's state.
+The callback does nothing for a model without the tag or a data that is not the context's
+(another simulation's, or a Python-engine one), keeps no state of its own, and is therefore
+safe for any number of threads stepping different simulations at once. The tag lives in the
+model, not in the data, because MuJoCo's automatic reset after an unstable step
+(``mj_resetData``) clears the data's user fields and then evaluates the forces again.
 
 :func:`planar` is :meth:`auv_mj.plant.Hydrodynamics._make_planar`'s handler statement for
 statement (``tests/test_native.py`` holds the two equal); the disturbance is none, a
@@ -29,8 +31,9 @@ from numba import cfunc, types
 
 from auv_mj.native import ffi, kernels
 from auv_mj.native.compile import (
+    NNUMERICDATA_OFFSET,
+    NUMERIC_DATA_OFFSET,
     TIME_OFFSET,
-    USERDATA_OFFSET,
     as_address,
     doubles,
     int32_at,
@@ -39,9 +42,9 @@ from auv_mj.native.compile import (
     mj_fwdActuation,
 )
 
-TAG = 4.0e15 + 77.0  # userdata[n-2] of a simulation with native hydrodynamics
-RESERVED = 2  # userdata slots a native model appends: the tag, the context's address
-NUSERDATA_OFFSET = ffi.model_offset()
+TAG = 4.0e15 + 77.0  # numeric_data[n-2] of a model with native hydrodynamics
+RESERVED = 2  # numeric slots a native model appends: the tag, the context's address
+NUMERIC = "auv_mj_native_hydrodynamics"  # the name of that <numeric>
 
 # context layout (float64 slots; addresses stored exactly as floats, see ffi.exact_address)
 QPOS, QVEL, PASSIVE, APPLIED, ACTUATOR = 0, 1, 2, 3, 4  # addresses
@@ -49,6 +52,7 @@ M_LIN, M_ROT, INV_U, INV_V, INV_R = 5, 6, 7, 8, 9
 MOVING, CURRENT = 10, 11  # flag; (u_c, v_c, r_c)
 MODE, CONSTANT = 14, 15  # disturbance mode; a constant tau_d (3)
 NOISE = 18  # the held noise sample (3)
+DATA = 21  # the address of the mjData this context serves
 VEHICLE = 24  # kernels.pack_vehicle
 DISTURBANCE = VEHICLE + kernels.VEHICLE_SIZE  # kernels.pack_disturbance
 SIZE = DISTURBANCE + kernels.DISTURBANCE_SIZE
@@ -110,14 +114,17 @@ def planar(m, d, ctx):
 
 @jit
 def context_address(m, d):
-    """The context address of a native simulation's ``mjData``, or 0 for any other."""
-    n = int32_at(as_address(m) + NUSERDATA_OFFSET)
+    """The context address of a native simulation, or 0 for any other model or data."""
+    n = int32_at(as_address(m) + NNUMERICDATA_OFFSET)
     if n < RESERVED:
         return np.int64(0)
-    userdata = doubles(int64_at(as_address(d) + USERDATA_OFFSET), n)
-    if userdata[n - 2] != TAG:
+    numeric = doubles(int64_at(as_address(m) + NUMERIC_DATA_OFFSET), n)
+    if numeric[n - 2] != TAG:
         return np.int64(0)
-    return np.int64(userdata[n - 1])
+    address = np.int64(numeric[n - 1])
+    if doubles(address, SIZE)[DATA] != float(as_address(d)):
+        return np.int64(0)
+    return address
 
 
 @cfunc(types.void(types.voidptr, types.voidptr), nogil=True, cache=True, error_model="numpy")
@@ -133,7 +140,7 @@ CALLBACK = ctypes.cast(callback.address, ctypes.CFUNCTYPE(None, ctypes.c_void_p,
 
 
 class Context:
-    """The context array of one simulation, tagged into its ``mjData.userdata``.
+    """The context array of one simulation, tagged into its model's numeric data.
 
     Built from the Python handler's own values (:class:`auv_mj.plant.Hydrodynamics`), so both
     engines read one set of coefficients. Keep the object alive while the data steps (the
@@ -141,11 +148,17 @@ class Context:
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, rigid, params) -> None:
-        n = model.nuserdata
-        if n < RESERVED:
-            raise ValueError("the model has no userdata slots for the native hydrodynamics")
-        self.data = data
+        try:
+            model.numeric(NUMERIC)
+        except KeyError:
+            raise ValueError(
+                f"the model has no <numeric name='{NUMERIC}'> for the native hydrodynamics"
+            ) from None
+        if model.numeric(NUMERIC).adr[0] != model.nnumericdata - RESERVED:
+            raise ValueError(f"<numeric name='{NUMERIC}'> must be the model's last numeric")
+        self.model, self.data = model, data
         ctx = np.zeros(SIZE)
+        ctx[DATA] = ffi.exact_address(data._address)
         for slot, array in (
             (QPOS, data.qpos), (QVEL, data.qvel), (PASSIVE, data.qfrc_passive),
             (APPLIED, data.qfrc_applied), (ACTUATOR, data.qfrc_actuator),
@@ -162,14 +175,12 @@ class Context:
         self.attach()
 
     def attach(self) -> None:
-        """Tag the data (again: ``mj_resetData`` clears userdata)."""
-        n = self.data.userdata.shape[0]
-        self.data.userdata[n - 2] = TAG
-        self.data.userdata[n - 1] = ffi.exact_address(self.array.ctypes.data)
+        """Tag the model: from now on the callback serves this context's data."""
+        self.model.numeric_data[-2] = TAG
+        self.model.numeric_data[-1] = ffi.exact_address(self.array.ctypes.data)
 
     def detach(self) -> None:
-        n = self.data.userdata.shape[0]
-        self.data.userdata[n - 2 :] = 0.0
+        self.model.numeric_data[-RESERVED:] = 0.0
 
     def set_current(self, current: tuple[float, float, float]) -> None:
         self.array[CURRENT : CURRENT + 3] = current

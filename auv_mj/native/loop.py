@@ -20,14 +20,24 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from numba import types
 
+from auv_mj.disturbances import Disturbance
 from auv_mj.native import hydro, kernels
-from auv_mj.native.compile import as_pointer, jit, mj_step
+from auv_mj.native.compile import (
+    BAD_QACC_OFFSET,
+    BAD_QPOS_OFFSET,
+    as_pointer,
+    int32_at,
+    jit,
+    mj_step,
+)
 
 # codes advance() returns
 CONTINUE, FULL, DONE, DIVERGED, RESET, RUNAWAY = 0, 1, 2, 3, 4, 5
+BAD_QPOS, BAD_QACC = mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQACC
 ACC_SIZE = 7  # over_u, over_r, tv_u, tv_r, prev_u, prev_r, has_prev
 TWO_PI = 2.0 * math.pi
 
@@ -46,7 +56,7 @@ def wrap_angle(a):
 @jit
 def advance(
     m, d, step_first, k, n_steps, return_at, dt, log_every,
-    qpos, qvel, ctrl, userdata, ctx, noise, ts,
+    qpos, qvel, ctrl, warned, ctx, noise, ts,
     traj_kind, tp, ctl_kind, cp, cstate,
     clamp, caps, acc, buf, rows, pv, dp, ell, speed_limit, input_limit, out,
 ):  # fmt: skip
@@ -55,7 +65,6 @@ def advance(
     end, or a divergence. Returns (k, rows, code); ``out`` holds the state or command that
     diverged."""
     mp, dp_ = as_pointer(m), as_pointer(d)
-    n_ud = userdata.shape[0]
     last = noise.shape[0] - 1
     lc = np.zeros(kernels.LOG_SIZE)
     log_width = buf.shape[1] - 20
@@ -73,7 +82,8 @@ def advance(
         c, s = math.cos(psi), math.sin(psi)
         u = c * xd + s * yd
         v = -s * xd + c * yd
-        reset = userdata[n_ud - 2] != hydro.TAG  # mj_resetData (MuJoCo's auto-reset) clears it
+        # MuJoCo resets the state when it finds it unstable (a warning, no error)
+        reset = int32_at(d + BAD_QPOS_OFFSET) + int32_at(d + BAD_QACC_OFFSET) != warned
         if not (abs(u) + abs(v) + abs(r) < speed_limit) or reset:
             out[0], out[1], out[2], out[3], out[4], out[5] = x, y, psi, u, v, r
             return k, rows, RESET if reset else DIVERGED
@@ -178,8 +188,8 @@ def missing(controller, trajectory, disturbance, plant) -> str | None:
         return f"trajectory {trajectory!r} has no compiled form"
     if not plant.hydro.native_ready:
         return "the plant's hydrodynamics have no compiled form"
-    if type(disturbance).__name__ != "Disturbance" or not hasattr(disturbance, "samples"):
-        return "the disturbance has no compiled form"
+    if type(disturbance) is not Disturbance:
+        return "the disturbance has no compiled form (only eq. (40)'s Disturbance has)"
     return None
 
 
@@ -195,7 +205,8 @@ class Compiled:
         data = plant.data
         self._m, self._d = plant.model._address, data._address
         self._qpos, self._qvel, self._ctrl = data.qpos, data.qvel, data.ctrl
-        self._userdata = data.userdata
+        warnings = data.warning
+        self._warned = sum(warnings[int(w)].number for w in (BAD_QPOS, BAD_QACC))
         self._ctx = plant.hydro.native.array
         self._noise = np.ascontiguousarray(disturbance.samples, dtype=float)
         self._ts = float(disturbance.params.noise_sample_time)
@@ -229,7 +240,7 @@ class Compiled:
         return_at = -(-k_next // poll_every) * poll_every if polled else self._n
         return advance(
             self._m, self._d, step_first, k, self._n, return_at, self._dt, self._log_every,
-            self._qpos, self._qvel, self._ctrl, self._userdata, self._ctx, self._noise, self._ts,
+            self._qpos, self._qvel, self._ctrl, self._warned, self._ctx, self._noise, self._ts,
             self._traj[0], self._traj[1], self._ctl[0], self._ctl[1], self._cstate,
             self._clamp, self._caps, self.acc, buf, rows, self._pv, self._dp, self._ell,
             self._limits[0], self._limits[1], self.out,

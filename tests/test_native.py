@@ -1,0 +1,371 @@
+"""The native engine agrees with the Python one: every compiled kernel with its Python
+counterpart on thousands of random states (Hypothesis), the compiled hydrodynamics callback
+with the Python handler step for step, and whole runs of every built-in scenario byte for
+byte, including how they stop (divergence, MuJoCo's reset, stop(), a full block), with threads,
+and next to Python-engine simulations in the same process.
+
+The issue asked for 1e-12 per function and 1e-9 per whole run; the engines in fact round
+identically (the kernels evaluate every expression in the Python order, and the two
+tracking-error columns use CPython's own hypot), so the checks here are exact and a change
+that breaks the order of an operation fails them.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import threading
+
+import mujoco
+import numpy as np
+import pytest
+from auv_mj.controllers import ct, smc
+from helpers import builtin
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from auv_mj import callbacks, native, simulation
+from auv_mj.disturbances import Disturbance, DisturbanceParams
+from auv_mj.dynamics import f_uvr
+from auv_mj.hydro import planar_force
+from auv_mj.params import REMUS100
+from auv_mj.plant import Plant
+from auv_mj.scenario import ScenarioError, builtin_names, load
+from auv_mj.signals import wrap_angle
+from auv_mj.trajectories import TRAJECTORIES, LineThenCircle, Sinusoid
+
+pytestmark = pytest.mark.skipif(native.problem() is not None, reason=str(native.problem()))
+
+if native.problem() is None:
+    from auv_mj.native import kernels
+    from auv_mj.native import loop as native_loop
+
+EXAMPLES = 2000
+speed = st.floats(-5.0, 5.0, allow_nan=False)
+rate = st.floats(-2.0, 2.0, allow_nan=False)
+angle = st.floats(-50.0, 50.0, allow_nan=False)
+position = st.floats(-500.0, 500.0, allow_nan=False)
+time_ = st.floats(0.0, 2000.0, allow_nan=False)
+force = st.floats(-1e4, 1e4, allow_nan=False)
+gain = st.floats(0.01, 100.0, allow_nan=False)
+meas_ = st.tuples(position, position, angle, speed, speed, rate)
+ref_ = st.tuples(*([position] * 2 + [st.floats(-3.0, 3.0, allow_nan=False)] * 6))
+vehicle_ = st.builds(
+    lambda k: REMUS100.replace(X_u=-k * 10, Y_v=-k * 40, N_rr=-k * 100),
+    st.floats(0.1, 3.0, allow_nan=False),
+)
+
+
+# --- kernels against their Python counterparts ------------------------------------------------
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(speed, speed, rate, vehicle_)
+def test_hydrodynamics_and_f_kernels_equal_python(u, v, r, p):
+    vp = kernels.pack_vehicle(p)
+    assert kernels.planar_force(u, v, r, vp) == planar_force(u, v, r, p)
+    assert kernels.f_uvr(u, v, r, vp) == f_uvr(u, v, r, p)
+
+
+_DISTURBANCES: dict = {}
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(time_, st.tuples(force, force, force), st.integers(0, 20), st.booleans())
+def test_eq40_kernel_equals_the_disturbance(t, f, seed, noise):
+    key = (seed, noise)
+    if key not in _DISTURBANCES:
+        params = DisturbanceParams(seed=seed, noise=noise, amplitude=(2.0, -0.7, 1.3))
+        _DISTURBANCES[key] = Disturbance(params, REMUS100, 2000.0)
+    dist = _DISTURBANCES[key]
+    params = dist.params
+    dist.hold(t)
+    k = kernels.noise_row(t, params.noise_sample_time, dist.samples.shape[0] - 1)
+    n1, n2, n3 = dist.samples[k]
+    assert (n1, n2, n3) == dist.noise_at(t)
+    dp = kernels.pack_disturbance(params)
+    assert kernels.eq40(t, *f, dp, n1, n2, n3) == dist.of_f(t, *f)
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(time_, gain, gain, st.floats(0.001, 0.5), angle)
+def test_trajectory_kernels_equal_python(t, a, b, w, phase):
+    for tr in (
+        *TRAJECTORIES.values(),
+        Sinusoid(vx=b / 10, amplitude=a, omega=w, phase=phase),
+        LineThenCircle(line_speed=b / 10, radius=a, omega=w, phase=phase, t_switch=a),
+    ):
+        form = native_loop.TRAJECTORIES[type(tr)]
+        assert kernels.sample(form.kind, t, form.pack(tr)) == tuple(tr.sample(t))
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(st.floats(-1e6, 1e6, allow_nan=False))
+def test_wrap_angle_kernel_equals_python(a):
+    assert native_loop.wrap_angle(a) == wrap_angle(a)
+    assert native_loop.wrap_angle(math.pi) == wrap_angle(-math.pi) == math.pi
+
+
+ct_params = st.builds(
+    lambda g, ell, mu, tu, tr, p: ct.CASE1.replace(
+        K1=g, K2=g / 100, K3=g * 10, l=ell, mu=mu, tau_u_max=tu, tau_r_max=tr, vehicle=p
+    ),
+    gain, st.floats(0.05, 1.0), st.floats(1e-3, 1.0), gain, gain, vehicle_,
+)  # fmt: skip
+ct_state = st.tuples(force, force, force, force)
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(meas_, ref_, ct_state, ct_params, st.tuples(force, force, force), vehicle_)
+def test_ct_kernel_equals_the_ct_step(meas, ref, state, params, tau_d, plant_vehicle):
+    from auv_mj.trajectories import Reference
+
+    reference = Reference(*ref)
+    command, new_state, info = ct.step(meas, reference, ct.CTState(*state), params, 0.005)
+    logged = ct.CT().log(info, params, _context(meas, reference, tau_d, plant_vehicle))
+    s = np.array(state)
+    log = np.zeros(kernels.LOG_SIZE)
+    pv = kernels.pack_vehicle(plant_vehicle)
+    got = kernels.control(kernels.CT, meas, ref, s, kernels.pack_ct(params), 0.005, log, pv, tau_d)
+    assert got == command
+    assert tuple(s) == tuple(new_state)
+    assert tuple(log[:6]) == logged
+
+
+smc_params = st.builds(
+    lambda g, w, bl, lim, p: smc.CASE2.replace(
+        kx=g / 10, ky=g / 20, k1=g, k2=g / 2, W1=w, W2=w, boundary_layer=bl,
+        tau_u_max=lim, tau_r_max=lim, vehicle=p,
+    ),
+    gain, st.floats(0.0, 2.0), st.sampled_from([0.0, 0.05, 1.0]),
+    st.sampled_from([None, 30.0]), vehicle_,
+)  # fmt: skip
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(meas_, ref_, st.tuples(force, force), smc_params)
+def test_smc_kernel_equals_the_smc_step(meas, ref, state, params):
+    from auv_mj.trajectories import Reference
+
+    reference = Reference(*ref)
+    command, new_state, info = smc.step(meas, reference, smc.SMCState(*state), params, 0.005)
+    s = np.array(state)
+    log = np.zeros(kernels.LOG_SIZE)
+    cp = kernels.pack_smc(params)
+    pv = kernels.pack_vehicle(params.vehicle)
+    got = kernels.control(kernels.SMC, meas, ref, s, cp, 0.005, log, pv, (0.0, 0.0, 0.0))
+    assert got == command
+    assert tuple(s) == tuple(new_state)
+    assert tuple(log[:2]) == (info.S1, info.S2)
+
+
+def _context(meas, ref, tau_d, vehicle):
+    from auv_mj.controllers.base import LogContext
+
+    return LogContext(0.0, meas, ref, tau_d, vehicle)
+
+
+# --- the compiled callback against the Python handler ------------------------------------------
+
+
+_PLANTS: dict = {}
+
+
+def _plant(integrator: str, engine: str) -> Plant:
+    """One plant per (integrator, engine), reset by each example (loading costs ~10 ms)."""
+    key = (integrator, engine)
+    if key not in _PLANTS:
+        _PLANTS[key] = Plant.load(integrator=integrator, engine=engine, timestep=0.01)
+    return _PLANTS[key]
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@settings(max_examples=EXAMPLES // 2, deadline=None)
+@given(
+    pose=st.tuples(position, position, angle),
+    velocity=st.tuples(speed, speed, rate),
+    inputs=st.tuples(force, force),
+    current=st.tuples(rate, rate, st.floats(-0.1, 0.1)),
+    kind=st.sampled_from(["none", "constant", "eq40"]),
+    seed=st.integers(0, 1000),
+)
+def test_compiled_callback_steps_exactly_as_the_python_handler(
+    integrator, pose, velocity, inputs, current, kind, seed
+):
+    states = []
+    for engine in ("python", "native"):
+        plant = _plant(integrator, engine)
+        dist = Disturbance(DisturbanceParams(seed=seed), plant.params, 10.0)
+        plant.set_disturbance({"none": None, "constant": (*inputs, 1.0), "eq40": dist}[kind])
+        plant.set_current(current)
+        plant.reset(pose, velocity)
+        plant.set_input(*inputs)
+        with plant:
+            for k in range(3):
+                dist.hold(0.01 * k + 0.3)
+                plant.step(1)
+        assert plant.hydro_engine == engine
+        states.append((tuple(plant.data.qpos), tuple(plant.data.qvel), tuple(plant.data.qacc)))
+    assert states[0] == states[1]
+
+
+def test_native_and_python_plants_step_side_by_side_in_one_process():
+    """Both kinds registered at once: the dispatcher serves the Python handler and calls the
+    compiled one through ctypes; each plant still steps as it does alone."""
+
+    def make(engine):
+        plant = Plant.load(engine=engine)
+        plant.set_disturbance((1.0, 2.0, 0.5))
+        plant.reset((0.0, 0.0, 0.3), (1.0, 0.1, 0.02))
+        plant.set_input(10.0, 1.0)
+        return plant
+
+    alone = []
+    for engine in ("python", "native"):
+        plant = make(engine)
+        plant.step(200)
+        alone.append(plant.state)
+    a, b = make("python"), make("native")
+    with a, b:
+        assert mujoco.get_mjcb_control() is callbacks._dispatch
+        for _ in range(200):
+            a.step(1)
+            b.step(1)
+    assert (a.state, b.state) == (alone[0], alone[1]) and alone[0] == alone[1]
+    assert mujoco.get_mjcb_control() is None
+
+
+# --- whole runs -------------------------------------------------------------------------------
+
+
+def _both(name: str, *overrides, **kwargs):
+    runs = []
+    for engine in ("python", "native"):
+        result = simulation.run(builtin(name, ("simulation.engine", engine), *overrides), **kwargs)
+        runs.append(result)
+    python, compiled = runs
+    assert python.engine == ("python", "python")
+    return python, compiled
+
+
+def _assert_same(python, compiled) -> None:
+    assert (compiled.status, compiled.message, compiled.steps) == (
+        python.status,
+        python.message,
+        python.steps,
+    )
+    assert compiled.limit_time == python.limit_time
+    assert compiled.total_variation == python.total_variation
+    assert python.columns.keys() == compiled.columns.keys()
+    for name, values in python.columns.items():
+        assert np.array_equal(values, compiled.columns[name]), name
+
+
+@pytest.mark.parametrize("name", ["case1", "case2"])
+def test_a_short_run_is_identical_on_both_engines(name):
+    python, compiled = _both(name, ("t_end", 30.0))
+    assert compiled.engine == ("native", "native")
+    _assert_same(python, compiled)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_scenario_is_identical_on_both_engines(name):
+    python, compiled = _both(name)
+    assert compiled.engine == ("native", "native")
+    _assert_same(python, compiled)
+
+
+def test_rk4_clamped_and_noise_free_variants_are_identical():
+    overrides = [
+        ("simulation.integrator", "rk4"),
+        ("actuators.clamp", True),
+        ("disturbance.noise", False),
+        ("t_end", 20.0),
+    ]
+    for name in ("case1", "case4"):
+        _assert_same(*_both(name, *overrides))
+
+
+def test_a_divergence_stops_both_engines_at_the_same_step_with_the_same_diagnosis():
+    python, compiled = _both("case1", ("vehicle.X_u", 500.0), ("t_end", 20.0))
+    assert python.status == "diverged" and "state ran away" in python.message
+    _assert_same(python, compiled)
+    python, compiled = _both("case1", ("controller.K1", 1e6), ("t_end", 5.0))
+    assert "command ran away" in python.message
+    _assert_same(python, compiled)
+
+
+def test_mujocos_reset_is_found_by_the_compiled_loop_too():
+    # a huge constant disturbance: MuJoCo's Euler step resets the state (a warning, no error)
+    python, compiled = _both("case1", ("disturbance.constant", [1e13, 0.0, 0.0]), ("t_end", 2.0))
+    assert python.status == "diverged" and "MuJoCo found" in python.message
+    assert "(MuJoCo: " in python.message
+    _assert_same(python, compiled)
+
+
+def test_stop_and_blocks_fall_on_the_same_steps():
+    polls = []
+
+    def stop():
+        polls.append(1)
+        return len(polls) in (37, 74)  # the 37th poll of each engine
+
+    blocks = {e: [] for e in ("python", "native")}
+    runs = []
+    for engine, sink in blocks.items():
+        scenario = builtin(
+            "case1", ("simulation.engine", engine), ("simulation.log_interval", 0.005)
+        )
+        runs.append(simulation.run(scenario, stop=stop, sink=sink.append, keep_columns=True))
+    python, compiled = runs
+    assert python.status == "interrupted" and python.steps == 36 * simulation.POLL_STEPS
+    _assert_same(python, compiled)
+    sizes = [[len(b["t"]) for b in blocks[e]] for e in blocks]
+    assert sizes[0] == sizes[1] and sizes[0][0] == simulation.BLOCK_ROWS
+
+
+def test_a_python_controller_gets_the_compiled_hydrodynamics(tmp_path):
+    from pathlib import Path
+
+    example = Path(__file__).parents[1] / "examples" / "los_pid.toml"
+    runs = [
+        simulation.run(load(example, [("simulation.engine", e), ("t_end", 30.0)]))
+        for e in ("python", "native")
+    ]
+    assert runs[1].engine == ("python", "native")
+    _assert_same(*runs)
+
+
+def test_runs_on_threads_agree_with_runs_one_after_another():
+    names = ["case1", "case2", "case3", "case4"]
+    serial = {n: simulation.run(builtin(n, ("t_end", 60.0))) for n in names}
+    threaded: dict[str, simulation.RunResult] = {}
+
+    def work(name):
+        threaded[name] = simulation.run(builtin(name, ("t_end", 60.0)))
+
+    threads = [threading.Thread(target=work, args=(n,)) for n in names]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for n in names:
+        assert threaded[n].engine == ("native", "native")
+        _assert_same(serial[n], threaded[n])
+
+
+def test_engine_is_validated_and_native_can_be_switched_off():
+    with pytest.raises(ScenarioError, match=r"'simulation.engine' must be one of \['python', "):
+        builtin("case1", ("simulation.engine", "gpu"))
+    code = (
+        "from auv_mj import simulation, scenario;"
+        "r = simulation.run(scenario.load('case1', [('t_end', 1.0)]));"
+        "print(r.engine)"
+    )
+    env = {"AUV_MJ_NATIVE": "0", "PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    assert out.stdout.strip() == "('python', 'python')"
