@@ -2,6 +2,7 @@
 
     auv-mj run [SCENARIO] [--out DIR] [--set KEY=VALUE ...] [--force] [--no-record]
     auv-mj compare A B [...] [--out DIR] [--set KEY=VALUE ...] [--force] [--no-record]
+    auv-mj analyze RUN_DIR [--no-figures] [--record] [--no-resimulate]
     auv-mj replay DIR_OR_FILE
     auv-mj scenarios
     auv-mj controllers
@@ -76,7 +77,28 @@ def _parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate one scenario headless and write its outputs")
     run.add_argument("scenario", nargs="?", default="case1", help="built-in name or TOML path")
+    run.add_argument(
+        "--analyze",
+        action="store_true",
+        help="then analyze the run against the paper's bounds (auv-mj analyze; CT runs only)",
+    )
     common(run)
+    ana = sub.add_parser(
+        "analyze",
+        help="check a CT run against the paper's theory, eqs. (17)-(35): analysis.json, "
+        "analysis/*.png (docs/theory.md)",
+    )
+    ana.add_argument("run_dir", type=Path, help="a run folder (auv-mj run's --out)")
+    ana.add_argument("--no-figures", action="store_true", help="write analysis.json only")
+    ana.add_argument(
+        "--record", action="store_true", help="also write the analysis' signals to analysis.rrd"
+    )
+    ana.add_argument(
+        "--no-resimulate",
+        action="store_true",
+        help="estimate and check (17) on the logged samples only, without simulating the run "
+        "again at every physics step",
+    )
     cmp_ = sub.add_parser("compare", help="run or load several scenarios and overlay them")
     cmp_.add_argument("scenarios", nargs="+", help="built-in names, TOML paths or run folders")
     common(cmp_)
@@ -154,16 +176,53 @@ def _report(values: dict, out: Path) -> None:
 
 def cmd_run(args) -> int:
     scenario = _resolve(args.scenario, args.overrides)
+    if args.analyze:
+        from auv_mj.analysis import check_ct
+
+        check_ct(scenario, f"run --analyze: scenario {scenario.name}")
     out = args.out or Path("runs") / scenario.name
+    report = None
     with outdir.owned(out, "run", force=args.force) as own:
         if stopped():
             raise KeyboardInterrupt
         values = simulate_into(
             scenario, out, record=not args.no_record, quiet=args.quiet, stop=stopped, own=own
         )
+        if args.analyze and not stopped():
+            from auv_mj.analysis import analyze_folder
+
+            report = analyze_folder(out, record=not args.no_record, own=own)
     print(_summary(values, out, scenario.controller_class.settling_metric))
+    if report is not None:
+        print("  analysis (analysis.json, analysis/):")
+        print("\n".join(f"    {line}" for line in report["summary"]))
     _report(values, out)
     return _exit_status(values)
+
+
+def cmd_analyze(args) -> int:
+    from auv_mj.analysis import OUTPUTS, analyze_folder, load_run
+
+    folder = args.run_dir
+    load_run(folder)  # bad input is refused before the folder is touched
+    with outdir.owned(folder, "run", force=False, resume=True) as own:
+        old = [f for f in own.previous if f.split("/")[0] in OUTPUTS]
+        own.files = [f for f in own.previous if f not in old]
+        for rel in old:  # a previous analysis' outputs: replaced, not left stale
+            (folder / rel).unlink(missing_ok=True)
+        if stopped():
+            raise KeyboardInterrupt
+        report = analyze_folder(
+            folder,
+            figures=not args.no_figures,
+            record=args.record,
+            resimulate=not args.no_resimulate,
+            own=own,
+        )
+    print(f"{report['scenario']} ({report['controller'].upper()}), run status {report['status']}")
+    print("\n".join(f"  {line}" for line in report["summary"]))
+    print(f"  outputs in {folder}/analysis.json" + ("" if args.no_figures else ", analysis/"))
+    return EXIT_OK
 
 
 def _load_run(folder: Path):
@@ -323,6 +382,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _parser().parse_args(argv)
         handler = {
             "run": cmd_run,
+            "analyze": cmd_analyze,
             "compare": cmd_compare,
             "replay": cmd_replay,
             "scenarios": cmd_scenarios,
