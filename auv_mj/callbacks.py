@@ -192,15 +192,19 @@ def registered(data: mujoco.MjData, handler: Handler, *, guarded: bool = False) 
 
 @contextmanager
 def suspended() -> Iterator[None]:
-    """Remove whatever control callback is installed for the block (to compile a model),
-    then put it back (auv-mj's own only if handlers are still registered)."""
-    previous = mujoco.get_mjcb_control()
-    if previous is not None:
+    """Remove whatever Python control callback is installed for the block (to compile a
+    model), then put it back (auv-mj's own only if handlers are still registered). A compiled
+    callback does not stop MuJoCo compiling and stays: threads stepping compiled simulations
+    are never left without their forces. Registrations wait while the block runs."""
+    with _lock:
+        previous = mujoco.get_mjcb_control()
+        if previous is None or any(previous is p for p in _native.values()):
+            yield
+            return
         mujoco.set_mjcb_control(None)
-    try:
-        yield
-    finally:
-        if previous is not None:
+        try:
+            yield
+        finally:
             if _ours(previous):
                 _sync()
             else:

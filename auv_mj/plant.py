@@ -22,6 +22,7 @@ equations of motion, rigid plus added mass, for the current acceleration and app
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -365,6 +366,15 @@ def _rigid_diagonal(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, 
     mujoco.mj_forward(model, data)
     mujoco.mj_fullM(model, data, full)
     return float(full[0, 0]), float(full[-1, -1])
+
+
+@functools.cache
+def planar_vehicle(mjcf: Path, body: str) -> bool:
+    """Whether the vehicle MJCF ``mjcf`` (its ``body``) is the planar slide-slide-hinge hull
+    the planar handlers (Python and compiled) serve; compiles it once per process."""
+    with callbacks.suspended():
+        model = mujoco.MjModel.from_xml_path(str(mjcf))
+    return _is_planar(model, model.body(body).id)
 
 
 def _is_planar(model: mujoco.MjModel, body: int) -> bool:

@@ -25,9 +25,11 @@ exception in a sink raises :class:`OutputError`.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 import mujoco
@@ -226,11 +228,6 @@ def run(
 
     k = 0
     t = 0.0
-    # MuJoCo's own warnings (printed to stdout and appended to MUJOCO_LOG.TXT in the working
-    # folder by default) are collected instead, and the first is quoted if the run diverges
-    mj_warnings: list[str] = []
-    previous_warning_handler = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(mj_warnings.append)
     compiled = None
     if scenario.engine == "native" and plant.hydro_engine == "native":
         from auv_mj.native import loop as native_loop
@@ -240,112 +237,152 @@ def run(
                 plant, controller, params, trajectory, disturbance, scenario, width
             )
     engines = ("native" if compiled is not None else "python", plant.hydro_engine)
-    try:
-        with plant:
-            if compiled is not None:
-                k = 0
-                step_first = False
-                next_report = 0
-                polled = stop is not None or progress is not None
-                while True:
-                    start = rows
-                    k, rows, code = compiled.advance(step_first, k, buf, rows, poll_every, polled)
-                    compiled.finish(buf, start, rows)
-                    step_first = True
-                    t = k * dt
-                    if code == native_loop.FULL:
-                        flush()
-                    elif code in (native_loop.DIVERGED, native_loop.RESET):
-                        meas = tuple(compiled.out[:6].tolist())
-                        status = "diverged"
-                        reset = code == native_loop.RESET
-                        message = _divergence_message(t, meas, reset)
-                        if reset and mj_warnings:
-                            message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
-                        break
-                    elif code == native_loop.RUNAWAY:
-                        status = "diverged"
-                        message = _runaway_message(t, *compiled.out[:2].tolist())
-                        break
-                    if code == native_loop.DONE:
-                        break
-                    if progress is not None and k >= next_report:
-                        progress(t)
-                        next_report = k + report_every
-                    if stop is not None and k % poll_every == 0 and stop():
-                        status, message = "interrupted", f"interrupted at t = {t:.3f} s"
-                        break
-                over_u, over_r, tv_u, tv_r = compiled.accumulated()
-            else:  # the Python loop: the reference, and any component
-                for k in range(n_steps):
-                    t = k * dt
-                    meas = plant.state
-                    x, y, psi, u, v, r = meas
-                    reset = bad_pos.number + bad_acc.number != warned
-                    if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset:
-                        status = "diverged"
-                        message = _divergence_message(t, meas, reset)
-                        if reset and mj_warnings:
-                            message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
-                        break
-                    ref = trajectory.sample(t)
-                    disturbance.hold(t)
-                    command, cstate, info = step_controller(meas, ref, cstate, params, dt)
-                    tau_u, tau_r = command
-                    if limits is not None:
-                        tau_u = min(max(tau_u, -limits[0]), limits[0])
-                        tau_r = min(max(tau_r, -limits[1]), limits[1])
-                    if not (abs(tau_u) < INPUT_LIMIT and abs(tau_r) < INPUT_LIMIT):  # also NaN
-                        status = "diverged"
-                        message = _runaway_message(t, tau_u, tau_r)
-                        break
-                    plant.set_input(tau_u, tau_r)
-                    # per-step metrics: time above the limits, total variation (chattering)
-                    if abs(tau_u) > u_max:
-                        over_u += 1
-                    if abs(tau_r) > r_max:
-                        over_r += 1
-                    if prev_u is not None:
-                        tv_u += abs(tau_u - prev_u)
-                        tv_r += abs(tau_r - prev_r)
-                    prev_u, prev_r = tau_u, tau_r
-
-                    if k % log_every == 0:
-                        c, s = math.cos(psi), math.sin(psi)
-                        x_r, y_r = x + ell * c, y + ell * s
-                        psi_d = ref.psi_d
-                        d1, d2, d3 = disturbance(t, (u, v, r))
-                        row = [
-                            t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
-                            math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
-                            wrap_angle(psi - psi_d), d1, d2, d3,
-                        ]  # fmt: skip
-                        ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
-                        row += log_controller(info, params, ctx)
-                        buf[rows] = row
-                        rows += 1
-                        if rows == BLOCK_ROWS:
+    # MuJoCo's own warnings (printed to stdout and appended to MUJOCO_LOG.TXT in the working
+    # folder by default) are collected instead, and the first is quoted if the run diverges
+    with _warnings_collected() as mj_warnings:
+        try:
+            with plant:
+                if compiled is not None:
+                    k = 0
+                    step_first = False
+                    next_report = 0
+                    polled = stop is not None or progress is not None
+                    while True:
+                        start = rows
+                        k, rows, code = compiled.advance(
+                            step_first, k, buf, rows, poll_every, polled
+                        )
+                        compiled.finish(buf, start, rows)
+                        step_first = True
+                        t = k * dt
+                        if code == native_loop.FULL:
                             flush()
-                    if progress is not None and k % report_every == 0:
-                        progress(t)
-                    if stop is not None and k % poll_every == 0 and stop():
-                        status, message = "interrupted", f"interrupted at t = {t:.3f} s"
-                        break
-                    mj_step(model, data)
-                else:
-                    k = n_steps
-    except OutputError:
-        raise
-    except Exception as exc:
-        status = "error"
-        detail = str(exc) if isinstance(exc, CallbackError) else f"{type(exc).__name__}: {exc}"
-        message = f"simulation failed at t = {t:.3f} s: {detail}"
-        flush()  # what was simulated up to the failure
-        raise SimulationError(message, result(k)) from exc
-    finally:
-        mujoco.set_mju_user_warning(previous_warning_handler)
+                        elif code in (native_loop.DIVERGED, native_loop.RESET):
+                            meas = tuple(compiled.out[:6].tolist())
+                            status = "diverged"
+                            reset = code == native_loop.RESET
+                            message = _divergence_message(t, meas, reset)
+                            if reset and mj_warnings:
+                                message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
+                            break
+                        elif code == native_loop.RUNAWAY:
+                            status = "diverged"
+                            message = _runaway_message(t, *compiled.out[:2].tolist())
+                            break
+                        if code == native_loop.DONE:
+                            break
+                        if progress is not None and k >= next_report:
+                            progress(t)
+                            next_report = k + report_every
+                        if stop is not None and k % poll_every == 0 and stop():
+                            status, message = "interrupted", f"interrupted at t = {t:.3f} s"
+                            break
+                    over_u, over_r, tv_u, tv_r = compiled.accumulated()
+                else:  # the Python loop: the reference, and any component
+                    for k in range(n_steps):
+                        t = k * dt
+                        meas = plant.state
+                        x, y, psi, u, v, r = meas
+                        reset = bad_pos.number + bad_acc.number != warned
+                        if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset:
+                            status = "diverged"
+                            message = _divergence_message(t, meas, reset)
+                            if reset and mj_warnings:
+                                message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
+                            break
+                        ref = trajectory.sample(t)
+                        disturbance.hold(t)
+                        command, cstate, info = step_controller(meas, ref, cstate, params, dt)
+                        tau_u, tau_r = command
+                        if limits is not None:
+                            tau_u = min(max(tau_u, -limits[0]), limits[0])
+                            tau_r = min(max(tau_r, -limits[1]), limits[1])
+                        if not (abs(tau_u) < INPUT_LIMIT and abs(tau_r) < INPUT_LIMIT):  # also NaN
+                            status = "diverged"
+                            message = _runaway_message(t, tau_u, tau_r)
+                            break
+                        plant.set_input(tau_u, tau_r)
+                        # per-step metrics: time above the limits, total variation (chattering)
+                        if abs(tau_u) > u_max:
+                            over_u += 1
+                        if abs(tau_r) > r_max:
+                            over_r += 1
+                        if prev_u is not None:
+                            tv_u += abs(tau_u - prev_u)
+                            tv_r += abs(tau_r - prev_r)
+                        prev_u, prev_r = tau_u, tau_r
+
+                        if k % log_every == 0:
+                            c, s = math.cos(psi), math.sin(psi)
+                            x_r, y_r = x + ell * c, y + ell * s
+                            psi_d = ref.psi_d
+                            d1, d2, d3 = disturbance(t, (u, v, r))
+                            row = [
+                                t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
+                                math.hypot(x - ref.x, y - ref.y),
+                                math.hypot(x_r - ref.x, y_r - ref.y),
+                                wrap_angle(psi - psi_d), d1, d2, d3,
+                            ]  # fmt: skip
+                            ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
+                            row += log_controller(info, params, ctx)
+                            buf[rows] = row
+                            rows += 1
+                            if rows == BLOCK_ROWS:
+                                flush()
+                        if progress is not None and k % report_every == 0:
+                            progress(t)
+                        if stop is not None and k % poll_every == 0 and stop():
+                            status, message = "interrupted", f"interrupted at t = {t:.3f} s"
+                            break
+                        mj_step(model, data)
+                    else:
+                        k = n_steps
+        except OutputError:
+            raise
+        except Exception as exc:
+            status = "error"
+            detail = str(exc) if isinstance(exc, CallbackError) else f"{type(exc).__name__}: {exc}"
+            message = f"simulation failed at t = {t:.3f} s: {detail}"
+            flush()  # what was simulated up to the failure
+            raise SimulationError(message, result(k)) from exc
     flush()
     return result(k)
+
+
+_warnings_lock = threading.Lock()
+_warning_lists: dict[int, list[str]] = {}  # thread -> the warnings of the run it steps
+_warning_previous: list = [None]  # the handler before the first collecting run
+
+
+def _route_warning(message: str) -> None:
+    """MuJoCo's warning handler while runs collect: MuJoCo warns on the thread that steps, so
+    each run gets its own (threaded sweeps step several at once)."""
+    collected = _warning_lists.get(threading.get_ident())
+    if collected is not None:
+        collected.append(message)
+    elif _warning_previous[0] is not None:
+        _warning_previous[0](message)
+    else:
+        print(f"MuJoCo warning: {message}")
+
+
+@contextlib.contextmanager
+def _warnings_collected() -> Iterator[list[str]]:
+    """The MuJoCo warnings raised on this thread during the block."""
+    ident, collected = threading.get_ident(), []
+    with _warnings_lock:
+        if not _warning_lists:
+            _warning_previous[0] = mujoco.get_mju_user_warning()
+            mujoco.set_mju_user_warning(_route_warning)
+        _warning_lists[ident] = collected
+    try:
+        yield collected
+    finally:
+        with _warnings_lock:
+            del _warning_lists[ident]
+            if not _warning_lists:
+                mujoco.set_mju_user_warning(_warning_previous[0])
+                _warning_previous[0] = None
 
 
 def _runaway_message(t: float, tau_u: float, tau_r: float) -> str:
@@ -365,6 +402,27 @@ def hydro_engine(scenario: Scenario) -> str:
     from auv_mj import native
 
     return "native" if native.problem() is None else "python"
+
+
+def loop_engine(scenario: Scenario) -> str:
+    """The loop a run of ``scenario`` takes: ``native`` when it asks for the native engine,
+    compiled code can run here and every component has a compiled form (the controller,
+    the trajectory, eq. (40), a planar vehicle), else ``python``. Such runs hold the GIL
+    only while they set up and summarise, so a sweep runs them on threads."""
+    if hydro_engine(scenario) != "native":
+        return "python"
+    from auv_mj.native import loop as native_loop
+    from auv_mj.plant import planar_vehicle
+
+    vehicle = scenario.vehicle_model
+    trajectory = get_trajectory(scenario.table["trajectory"])
+    if (
+        scenario.controller_class in native_loop.CONTROLLERS
+        and type(trajectory) in native_loop.TRAJECTORIES
+        and planar_vehicle(vehicle.mjcf, vehicle.body)
+    ):
+        return "native"
+    return "python"
 
 
 def _divergence_message(t: float, meas, unstable: bool) -> str:

@@ -78,10 +78,8 @@ REF_TARGET = 5.0  # reference time / full run time
 
 # Fossen's Python Vehicle Simulator (github.com/cybergalactic/PythonVehicleSimulator):
 # `sampleTime = 0.02` in src/python_vehicle_simulator/main.py, forward Euler in each vehicle's
-# dynamics(). Its real-time factor for `remus100` was measured earlier on this 2-core machine
-# (about 275 us a step) and is not rerun here.
+# dynamics(); run side by side from its own checkout (`bench/run.py --pvs PATH`).
 PVS_DT = 0.02
-PVS_RTF = 72.0
 
 
 def case1(*overrides: tuple[str, object]) -> Scenario:
@@ -156,6 +154,133 @@ def time_closed_loop(sc: Scenario) -> float:
     if result.status != "ok":
         raise RuntimeError(f"closed loop: {result.status} {result.message}")
     return wall
+
+
+def with_engine(sc: Scenario, engine: str) -> Scenario:
+    return resolve(sc.table, [("simulation.engine", engine)])
+
+
+def time_floor_native(sc: Scenario, n: int) -> float:
+    """Bare ``mj_step`` with MuJoCo's own loop (``nstep=n``, no Python between steps): the
+    floor the compiled loop is held to."""
+    plant = Plant.load(timestep=sc.timestep, integrator=sc.integrator)
+    plant.reset(sc.table["initial"]["pose"], sc.table["initial"]["velocity"])
+    t0 = time.perf_counter()
+    mujoco.mj_step(plant.model, plant.data, nstep=n)
+    return time.perf_counter() - t0
+
+
+def time_plant_native(sc: Scenario, n: int, disturbed: bool) -> float:
+    """The plant with the compiled hydrodynamics (``engine="native"``), MuJoCo's own loop;
+    with eq. (40) the noise is latched at each sample time (it is constant in between)."""
+    plant = Plant.load(sc.vehicle, timestep=sc.timestep, integrator=sc.integrator, engine="native")
+    plant.reset(sc.table["initial"]["pose"], sc.table["initial"]["velocity"])
+    plant.set_input(10.0, 0.5)
+    model, data, step, dt = plant.model, plant.data, mujoco.mj_step, sc.timestep
+    chunk = n
+    if disturbed:
+        disturbance = Disturbance(sc.disturbance, plant.params, n * dt)
+        plant.set_disturbance(disturbance)
+        chunk = round(sc.disturbance.noise_sample_time / dt)
+    if plant.hydro_engine != "native":
+        raise RuntimeError("the plant did not get the compiled hydrodynamics")
+    with plant:
+        t0 = time.perf_counter()
+        for k in range(0, n, chunk):
+            if disturbed:
+                disturbance.hold(k * dt)
+            step(model, data, nstep=min(chunk, n - k))
+        return time.perf_counter() - t0
+
+
+SWEEP_RUNS, SWEEP_T_END = 12, 200.0  # issue 12: 12 runs of 200 s
+
+
+def sweep_spec():
+    from auv_mj.sweep.spec import parse_spec
+
+    table = {
+        "name": "bench_threads",
+        "base": "case1",
+        "set": {"t_end": SWEEP_T_END},
+        "axes": [{"seeds": SWEEP_RUNS}],
+    }
+    return parse_spec(table, name="bench_threads")
+
+
+def time_sweep(workers: int, pool: str) -> float:
+    """``auv-mj sweep`` of :func:`sweep_spec` in this process (no figures), wall s."""
+    from auv_mj.sweep.execution import sweep
+
+    spec = sweep_spec()
+    with tempfile.TemporaryDirectory(prefix="auv_mj_bench_") as tmp:
+        t0 = time.perf_counter()
+        status = sweep(spec, Path(tmp) / "out", workers=workers, pool=pool, quiet=True,
+                       figures=False)  # fmt: skip
+        wall = time.perf_counter() - t0
+    if status != 0:
+        raise RuntimeError(f"sweep exited {status}")
+    return wall
+
+
+PVS_SCRIPT = """
+import sys, time
+from python_vehicle_simulator.vehicles import remus100
+from python_vehicle_simulator.lib import simulate
+n = int(sys.argv[1])
+vehicle = remus100('depthHeadingAutopilot', 30, 50, 1525, 0.5, 170)
+t0 = time.perf_counter()
+simulate(n, {dt}, vehicle)
+print(time.perf_counter() - t0)
+"""
+
+
+def time_pvs(checkout: Path, sim_time: float) -> tuple[float, int]:
+    """Fossen's Python Vehicle Simulator (a checkout or a bare git directory of
+    github.com/cybergalactic/PythonVehicleSimulator, run from its own source, never copied
+    here): its REMUS 100 with its depth and heading autopilot, its 50 Hz Euler step, for
+    ``sim_time`` s. Returns (wall s of its ``simulate`` loop, steps)."""
+    n = round(sim_time / PVS_DT)
+    with tempfile.TemporaryDirectory(prefix="auv_mj_pvs_") as tmp:
+        src = checkout / "src"
+        if not src.is_dir():  # a bare repository: export its tree
+            archive = subprocess.run(
+                ["git", f"--git-dir={checkout}", "archive", "HEAD"],
+                capture_output=True, check=True,
+            ).stdout  # fmt: skip
+            subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+            src = Path(tmp) / "src"
+        env = {**os.environ, "PYTHONPATH": str(src), "MPLBACKEND": "Agg"}
+        done = subprocess.run(
+            [sys.executable, "-c", PVS_SCRIPT.format(dt=PVS_DT), str(n)],
+            capture_output=True, text=True, env=env, cwd=tmp, check=True,
+        )  # fmt: skip
+    return float(done.stdout.strip().splitlines()[-1]), n
+
+
+COMPILE_CODE = (
+    "import time; t0 = time.perf_counter();"
+    "from auv_mj import scenario, simulation;"
+    "r = simulation.run(scenario.load('case1', [('t_end', 0.05)]));"
+    "assert r.engine == ('native', 'native'), r.engine;"
+    "print(time.perf_counter() - t0)"
+)
+
+
+def compile_costs() -> tuple[float, float]:
+    """(first run, a later run) of a 0.05 s Case 1 in a fresh interpreter with an empty numba
+    cache, then with the cache it wrote: what a fresh installation pays once, and what every
+    later run pays to load the compiled code (imports included in both)."""
+    with tempfile.TemporaryDirectory(prefix="auv_mj_cache_") as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
+        walls = []
+        for _ in range(2):
+            out = subprocess.run(
+                [sys.executable, "-c", COMPILE_CODE],
+                env=env, cwd=tmp, capture_output=True, text=True, check=True,
+            )  # fmt: skip
+            walls.append(float(out.stdout.strip()))
+    return walls[0], walls[1]
 
 
 def time_full_run(args: Sequence[str]) -> float:
@@ -361,16 +486,76 @@ def floor_rows(sc: Scenario, n: int) -> list[Row]:
     return rows
 
 
+def builtin_case(name: str, quick: bool) -> Scenario:
+    sc = resolve(load_table(name)[0], [("t_end", 20.0)] if quick else [])
+    if sc.table["simulation"] != DEFAULT_SIM:
+        raise RuntimeError(f"{name} sets its own [simulation]; this page measures the default")
+    return sc
+
+
+CASES = ("case2", "case3", "case4")  # closed-loop rows beside Case 1's, native engine
+
+
 def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]:
     n = round(sc.t_end / sc.timestep)
     no_noise = resolve(sc.table, [("disturbance.noise", False)])
     run_args = ["--set", f"t_end={sc.t_end!r}"] if quick else []
     name = NAMES[sc.integrator]
+    python, python_quiet = with_engine(sc, "python"), with_engine(no_noise, "python")
+    cases = {c: builtin_case(c, quick) for c in CASES}
     rows = [
         *floor_rows(sc, n),
-        Row("plant", f"plant: hydrodynamics callback, {name}", lambda: time_plant(sc, n, False), n),
-        Row("plant_d", f"plant + eq. (40) disturbance, {name}", lambda: time_plant(sc, n, True), n),
-        Row("closed", "closed loop: `simulation.run`, no sink", lambda: time_closed_loop(sc), n),
+        Row(
+            "floor_native",
+            f"floor: bare `mj_step`, {name}, MuJoCo's own loop (`nstep`)",
+            lambda: time_floor_native(sc, n),
+            n,
+        ),
+        Row(
+            "plant",
+            f"plant, python engine: hydrodynamics callback, {name}",
+            lambda: time_plant(sc, n, False),
+            n,
+        ),
+        Row(
+            "plant_d",
+            f"plant, python engine, + eq. (40) disturbance, {name}",
+            lambda: time_plant(sc, n, True),
+            n,
+        ),
+        Row(
+            "plant_native",
+            f"plant, native engine: compiled callback, {name}",
+            lambda: time_plant_native(sc, n, False),
+            n,
+        ),
+        Row(
+            "plant_d_native",
+            f"plant, native engine, + eq. (40) disturbance, {name}",
+            lambda: time_plant_native(sc, n, True),
+            n,
+        ),
+        Row(
+            "closed",
+            "closed loop: `simulation.run`, no sink, native engine (default)",
+            lambda: time_closed_loop(sc),
+            n,
+        ),
+        Row(
+            "closed_python",
+            "closed loop, python engine",
+            lambda: time_closed_loop(python),
+            n,
+        ),
+        *(
+            Row(
+                f"closed_{c}",
+                f"closed loop, native engine, {c}",
+                lambda c=c: time_closed_loop(cases[c]),
+                round(cases[c].t_end / cases[c].timestep),
+            )
+            for c in CASES
+        ),
         Row("full", "full run: `auv-mj run case1` in-process", lambda: time_full_run(run_args), n),
         Row("startup", "startup: fresh interpreter + imports", time_startup, None),
         Row(
@@ -387,6 +572,25 @@ def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]
         ),
         Row("closed_quiet", "closed loop, noise off", lambda: time_closed_loop(no_noise), n),
         Row(
+            "closed_quiet_python",
+            "closed loop, noise off, python engine",
+            lambda: time_closed_loop(python_quiet),
+            n,
+        ),
+        *(
+            Row(
+                f"sweep_{pool}_{w}",
+                f"sweep: {SWEEP_RUNS} Case 1 runs of {SWEEP_T_END:g} s, {label}",
+                lambda w=w, pool=pool: time_sweep(w, pool),
+                None,
+            )
+            for w, pool, label in (
+                (0, "threads", "one at a time in this process"),
+                (2, "threads", "2 threads"),
+                (2, "processes", "2 processes"),
+            )
+        ),
+        Row(
             "reference_quiet",
             f"reference, noise off, rtol = atol = {SCIPY_TOL:g}",
             lambda: time_reference(no_noise, SCIPY_TOL, refs.setdefault("quiet", {})),
@@ -398,6 +602,7 @@ def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]
     time_full_run(["--set", "t_end=1.0"])
     time_shell_run(["--set", "t_end=1.0"])
     time_reference(resolve(sc.table, [("t_end", 1.0)]), SCIPY_TOL)
+    time_closed_loop(resolve(sc.table, [("t_end", 1.0)]))  # the compiled code's cache
     order = random.Random(5)
     for rep in range(reps):
         walls: dict[str, float] = {}
@@ -407,9 +612,10 @@ def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]
             settle()
             walls[row.key] = row.measure()
             row.walls.append(walls[row.key])
+        floor_step = walls["floor"] / n
         for row in rows:
-            if row.steps:
-                row.ratios.append(walls[row.key] / walls["floor"])
+            if row.steps:  # per step: Cases 3 and 4 are shorter than the floor's Case 1
+                row.ratios.append(walls[row.key] / row.steps / floor_step)
         print(f"  rep {rep + 1}/{reps}: " + ", ".join(f"{k} {w:.2f}s" for k, w in walls.items()))
     return rows
 
@@ -424,6 +630,56 @@ def diff_s(a: Row, *others: Row, scale: float = 1.0) -> float:
     repetition, which load drifting between repetitions does not bias."""
     walls = zip(a.walls, *(o.walls for o in others), strict=True)
     return statistics.median(w[0] - scale * sum(w[1:]) for w in walls)
+
+
+def per_step_ratio(a: Row, b: Row) -> float:
+    """Median over repetitions of a's time per step over b's in the same repetition."""
+    return statistics.median(
+        (x / a.steps) / (y / b.steps) for x, y in zip(a.walls, b.walls, strict=True)
+    )
+
+
+# Targets of issue 12 (the native engine), as ratios measured in one run.
+NATIVE_CLOSED_TARGET = 1.5  # closed loop per step / bare mj_step floor per step
+NATIVE_PLANT_TARGET = 1.2  # plant (hydrodynamics + eq. (40)) / floor
+NATIVE_SHELL_TARGET = 10.0  # whole `auv-mj run case1` / floor time for the same steps
+THREADS_TARGET = 1.9  # 2 threads against one run at a time
+NATIVE_REF_TARGET = 5.0  # SciPy reference / native closed loop, noise on
+
+
+def native_values(rows: list[Row], pvs: tuple[float, int] | None, sim_time: float) -> dict:
+    """The numbers of the native engine's targets, against MuJoCo's own loop (``nstep``)."""
+    r = {row.key: row for row in rows}
+    floor = r["floor_native"]
+    values = {
+        "floor_native_us": floor.us_per_step(floor.wall),
+        "floor_python_loop_x": per_step_ratio(r["floor"], floor),
+        "native_plant_x": per_step_ratio(r["plant_native"], floor),
+        "native_plant_d_x": per_step_ratio(r["plant_d_native"], floor),
+        "python_plant_d_x": per_step_ratio(r["plant_d"], floor),
+        "native_closed_x": per_step_ratio(r["closed"], floor),
+        "native_closed_us": r["closed"].us_per_step(r["closed"].wall),
+        "native_closed_rtf": sim_time / r["closed"].wall,
+        "python_closed_x": per_step_ratio(r["closed_python"], floor),
+        "python_over_native": per_rep_ratio(r["closed_python"], r["closed"]),
+        "native_full_x": per_step_ratio(r["full"], floor),
+        "native_shell_x": per_step_ratio(r["shell"], floor),
+        "ref_over_native": per_rep_ratio(r["reference"], r["closed"]),
+        "ref_over_native_quiet": per_rep_ratio(r["reference_quiet"], r["closed_quiet"]),
+        "ref_over_python_quiet": per_rep_ratio(r["reference_quiet"], r["closed_quiet_python"]),
+        "threads_speedup": per_rep_ratio(r["sweep_threads_0"], r["sweep_threads_2"]),
+        "processes_speedup": per_rep_ratio(r["sweep_threads_0"], r["sweep_processes_2"]),
+        "threads_over_processes": per_rep_ratio(r["sweep_processes_2"], r["sweep_threads_2"]),
+    }
+    for c in CASES:
+        values[f"native_closed_{c}_x"] = per_step_ratio(r[f"closed_{c}"], floor)
+    if pvs is not None:
+        wall, n = pvs
+        values["pvs_us"] = wall / n * 1e6
+        values["pvs_rtf"] = n * PVS_DT / wall
+        values["native_vs_pvs"] = (sim_time / r["closed"].wall) / values["pvs_rtf"]
+        values["shell_vs_pvs"] = (sim_time / r["shell"].wall) / values["pvs_rtf"]
+    return values
 
 
 def table_values(rows: list[Row], breakdown: dict[str, float], sim_time: float) -> dict:
@@ -458,8 +714,6 @@ def table_values(rows: list[Row], breakdown: dict[str, float], sim_time: float) 
         "noise_restarts": restarts,
         "reference_ms_per_restart": r["reference"].wall / restarts * 1e3,
         "ref_over_closed_quiet": per_rep_ratio(r["reference_quiet"], r["closed_quiet"]),
-        "full_vs_pvs": sim_time / r["full"].wall / PVS_RTF,
-        "closed_vs_pvs": sim_time / closed.wall / PVS_RTF,
         "evaluations_per_pvs_step": evaluations * PVS_DT / dt,
     }
 

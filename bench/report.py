@@ -22,12 +22,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from measure import (
-    FULL_TARGET,
-    PLANT_TARGET,
-    REF_TARGET,
-    RTF_TARGET,
+    CASES,
+    NATIVE_CLOSED_TARGET,
+    NATIVE_PLANT_TARGET,
+    NATIVE_REF_TARGET,
+    NATIVE_SHELL_TARGET,
+    THREADS_TARGET,
     Row,
-    per_rep_ratio,
 )
 
 from auv_mj.textio import write_atomic
@@ -69,9 +70,35 @@ FORMATS = {
     "noise_restarts": "{:d}",
     "reference_ms_per_restart": "{:.2f}",
     "ref_over_closed_quiet": "{:.2f}",
-    "full_vs_pvs": "{:.1f}",
-    "closed_vs_pvs": "{:.1f}",
     "evaluations_per_pvs_step": "{:g}",
+    # the native engine (measure.native_values)
+    "floor_native_us": "{:.2f}",
+    "floor_python_loop_x": "{:.2f}",
+    "native_plant_x": "{:.2f}",
+    "native_plant_d_x": "{:.2f}",
+    "python_plant_d_x": "{:.2f}",
+    "native_closed_x": "{:.2f}",
+    "native_closed_case2_x": "{:.2f}",
+    "native_closed_case3_x": "{:.2f}",
+    "native_closed_case4_x": "{:.2f}",
+    "native_closed_us": "{:.2f}",
+    "native_closed_rtf": "{:.0f}",
+    "python_closed_x": "{:.1f}",
+    "python_over_native": "{:.1f}",
+    "native_full_x": "{:.1f}",
+    "native_shell_x": "{:.1f}",
+    "ref_over_native": "{:.1f}",
+    "ref_over_native_quiet": "{:.1f}",
+    "ref_over_python_quiet": "{:.2f}",
+    "threads_speedup": "{:.2f}",
+    "processes_speedup": "{:.2f}",
+    "threads_over_processes": "{:.2f}",
+    "pvs_us": "{:.0f}",
+    "pvs_rtf": "{:.0f}",
+    "native_vs_pvs": "{:.0f}",
+    "shell_vs_pvs": "{:.1f}",
+    "first_run_s": "{:.1f}",
+    "cached_load_s": "{:.2f}",
     "reference_rms_m": "{:.1g}",
     "closed_rms_m": "{:.2g}",
     "scipy_cpu_s": "{:.2f}",
@@ -225,32 +252,36 @@ def rows_table(rows: list[Row], sim_time: float, errors: dict[str, float]) -> st
     return head + "\n".join(lines) + "\n"
 
 
-def targets_table(rows: list[Row], sim_time: float) -> str:
-    r = {row.key: row for row in rows}
-    plant, full = r["plant"], r["full"]
-    rtf, ref_over_full = sim_time / full.wall, per_rep_ratio(r["reference"], full)
+def targets_table(values: dict) -> str:
+    """Issue 12's targets for the native engine, against MuJoCo's own loop (``nstep``)."""
+    v = values
+    closed = [v["native_closed_x"]] + [v[f"native_closed_{c}_x"] for c in CASES]
     targets = [
         (
-            f"plant step within {PLANT_TARGET}x of the floor",
-            plant.ratio <= PLANT_TARGET,
-            f"{plant.ratio:.2f}x ({r['plant_d'].ratio:.2f}x with eq. (40))",
+            f"closed loop within {NATIVE_CLOSED_TARGET}x the floor, case1..case4",
+            max(closed) <= NATIVE_CLOSED_TARGET,
+            ", ".join(f"{x:.2f}x" for x in closed),
         ),
         (
-            f"full Case 1 run within {FULL_TARGET}x of the floor's time",
-            full.ratio <= FULL_TARGET,
-            f"{full.ratio:.1f}x",
+            f"plant (hydrodynamics + eq. (40)) within {NATIVE_PLANT_TARGET}x the floor",
+            v["native_plant_d_x"] <= NATIVE_PLANT_TARGET,
+            f"{v['native_plant_d_x']:.2f}x ({v['native_plant_x']:.2f}x without eq. (40); "
+            f"python engine {v['python_plant_d_x']:.2f}x)",
         ),
         (
-            f"full run at least {RTF_TARGET:.0f}x real time",
-            rtf >= RTF_TARGET,
-            f"{rtf:.0f}x (from a shell: {sim_time / r['shell'].wall:.0f}x)",
+            f"whole `auv-mj run case1` from a shell within {NATIVE_SHELL_TARGET:g}x the floor",
+            v["native_shell_x"] <= NATIVE_SHELL_TARGET,
+            f"{v['native_shell_x']:.1f}x (in-process {v['native_full_x']:.1f}x)",
         ),
         (
-            f"full run at least {REF_TARGET:.0f}x faster than the SciPy reference",
-            ref_over_full >= REF_TARGET,
-            f"{ref_over_full:.2f}x (closed loop without outputs: "
-            f"{per_rep_ratio(r['reference'], r['closed']):.2f}x; "
-            f"noise off: {per_rep_ratio(r['reference_quiet'], r['closed_quiet']):.2f}x)",
+            f"sweep on 2 threads at least {THREADS_TARGET}x one run at a time",
+            v["threads_speedup"] >= THREADS_TARGET,
+            f"{v['threads_speedup']:.2f}x (2 processes: {v['processes_speedup']:.2f}x)",
+        ),
+        (
+            f"SciPy reference at least {NATIVE_REF_TARGET:g}x slower than the native loop",
+            v["ref_over_native"] >= NATIVE_REF_TARGET,
+            f"{v['ref_over_native']:.1f}x (noise off: {v['ref_over_native_quiet']:.1f}x)",
         ),
     ]
     head = "| target | measured | |\n|---|---|---|\n"

@@ -50,6 +50,14 @@ def main(argv: list[str] | None = None) -> int:
         "--shell", action="store_true", help="only time `auv-mj run case1` in a subprocess"
     )
     ap.add_argument(
+        "--pvs",
+        type=Path,
+        required=False,
+        metavar="CHECKOUT",
+        help="a checkout (or bare git directory) of Fossen's Python Vehicle Simulator, run "
+        "side by side (needed by --write: the page reports it)",
+    )
+    ap.add_argument(
         "--against",
         type=Path,
         action="append",
@@ -73,8 +81,17 @@ def main(argv: list[str] | None = None) -> int:
     sim_time = n * sc.timestep
     print(f"Case 1: {sc.t_end:.1f} s, {n} steps; {reps} repetitions per row")
 
+    if args.write and args.pvs is None:
+        ap.error("--write needs --pvs CHECKOUT: the page compares with Fossen's simulator")
+    first_run, cached_load = measure.compile_costs()
+    print(f"native engine: first run {first_run:.1f} s (compiling), then {cached_load:.2f} s")
     refs: dict = {}
     rows = measure.measure_table(sc, reps, args.quick, refs)
+    pvs = None
+    if args.pvs is not None:
+        print("Fossen's Python Vehicle Simulator, REMUS 100, side by side")
+        pvs = measure.time_pvs(args.pvs, sim_time)
+        print(f"  {pvs[0]:.1f} s for {pvs[1]} steps")
     print("outputs of one simulate_into run, part by part")
     breakdown = measure.outputs_breakdown(sc)
     for key, wall in breakdown.items():
@@ -95,9 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     modes = study.mode_map(sc, study.with_named(mode_grid))
     errors = study.row_errors(sc, points, refs, t_grid, reference)
 
+    native = {
+        **measure.native_values(rows, pvs, sim_time),
+        "first_run_s": first_run,
+        "cached_load_s": cached_load,
+    }
     tables = {
         "rows": report.rows_table(rows, sim_time, errors),
-        "targets": report.targets_table(rows, sim_time),
+        "targets": report.targets_table(native),
         "outputs": report.outputs_table(breakdown, measure.OUTPUT_PARTS),
         "study": study.study_table(points),
         "modes": study.modes_table(modes),
@@ -105,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     values = {
         **measure.table_values(rows, breakdown, sim_time),
         **study.study_values(points, modes),
+        **native,
         "reference_rms_m": errors["reference"],
         "closed_rms_m": errors["closed"],
         "scipy_cpu_s": ref_cpu,

@@ -133,6 +133,26 @@ def test_ct_kernel_equals_the_ct_step(meas, ref, state, params, tau_d, plant_veh
     assert tuple(log[:6]) == logged
 
 
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(meas_, ref_, ct_state, ct_params, st.floats(0.5, 4.0), st.tuples(force, force, force))
+def test_ct_aw_kernel_equals_the_ct_aw_step(meas, ref, state, params, band, tau_d):
+    from auv_mj.controllers import ct_aw
+
+    from auv_mj.trajectories import Reference
+
+    fields = {f: getattr(params, f) for f in ("l", "K1", "K2", "K3", "mu", "vehicle")}
+    params = ct_aw.CTAWParams(
+        **fields, tau_u_max=params.tau_u_max, tau_r_max=params.tau_r_max, aw_band=band
+    )
+    command, new_state, _ = ct_aw.step(meas, Reference(*ref), ct.CTState(*state), params, 0.005)
+    s = np.array(state)
+    log = np.zeros(kernels.LOG_SIZE)
+    cp = kernels.pack_ct_aw(params)
+    pv = kernels.pack_vehicle(params.vehicle)
+    assert kernels.control(kernels.CT_AW, meas, ref, s, cp, 0.005, log, pv, tau_d) == command
+    assert tuple(s) == tuple(new_state)
+
+
 smc_params = st.builds(
     lambda g, w, bl, lim, p: smc.CASE2.replace(
         kx=g / 10, ky=g / 20, k1=g, k2=g / 2, W1=w, W2=w, boundary_layer=bl,
@@ -286,6 +306,12 @@ def test_rk4_clamped_and_noise_free_variants_are_identical():
     ]
     for name in ("case1", "case4"):
         _assert_same(*_both(name, *overrides))
+
+
+def test_ct_aw_on_case3_as_printed_is_identical_on_both_engines():
+    python, compiled = _both("case3", ("controller.kind", "ct_aw"), ("t_end", 60.0))
+    assert compiled.engine == ("native", "native")
+    _assert_same(python, compiled)
 
 
 def test_a_divergence_stops_both_engines_at_the_same_step_with_the_same_diagnosis():

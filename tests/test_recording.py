@@ -568,3 +568,26 @@ def test_logging_cost_of_60k_samples(tmp_path, capsys):
     assert (
         summarize(tmp_path / "cost.rrd")["entities"]["/plots/inputs/surge/tau_u"]["rows"] == 60_000
     )
+
+
+def test_the_hull_obj_reader_equals_trimesh(tmp_path):
+    import trimesh
+    from auv_mj.viz.recording import read_obj
+
+    from auv_mj import hull
+
+    vertices, faces, normals = read_obj(hull.ASSET_PATH)
+    mesh = trimesh.load(hull.ASSET_PATH, force="mesh")
+    assert np.array_equal(vertices, mesh.vertices) and np.array_equal(faces, mesh.faces)
+    # smooth-shading normals: unit length, within a few degrees of trimesh's angle-weighted ones
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    assert np.min(np.sum(normals * mesh.vertex_normals, axis=1)) > 0.97
+    # a quad and negative indices are triangulated as trimesh does
+    quad = tmp_path / "quad.obj"
+    quad.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\nf -4 -3 -2\n")
+    _, f, n = read_obj(quad)
+    assert f.tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 2]] and np.allclose(n, [0, 0, 1])
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nf 1 2 3\n")
+    with pytest.raises(ValueError, match="refers to a vertex"):
+        read_obj(bad)

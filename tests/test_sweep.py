@@ -91,6 +91,32 @@ def test_small_grid_twice_gives_identical_tables_and_a_rerun_skips(tmp_path, cap
     assert _table(a) == rows
 
 
+@pytest.mark.slow  # a pool of worker processes beside the threads
+def test_threads_processes_and_one_at_a_time_give_identical_tables(tmp_path, capsys):
+    spec = _spec(tmp_path, GRID)
+    tables = {}
+    for pool, workers in (("auto", "2"), ("processes", "2"), ("threads", "0")):
+        out = tmp_path / pool
+        assert main([str(spec), "--out", str(out), "--workers", workers, "--pool", pool]) == 0
+        tables[pool] = _table(out)
+        err = capsys.readouterr().err
+        if pool == "auto":  # every run takes the compiled loop: threads
+            assert "2 worker threads (compiled loop)" in err
+        if pool == "processes":
+            assert "2 worker processes" in err
+    assert tables["auto"] == tables["processes"] == tables["threads"]
+    # Python-engine runs share MuJoCo's one callback: auto gives them processes
+    text = GRID.replace("[set]", '[set]\n"simulation.engine" = "python"')
+    python = _spec(tmp_path, text, "py.toml")
+    assert main([str(python), "--out", str(tmp_path / "py"), "--workers", "2"]) == 0
+    assert "2 worker processes" in capsys.readouterr().err
+
+    def results(rows):  # the run ids and override texts name the engine; nothing else may
+        return [{k: v for k, v in r.items() if k not in ("run_id", "overrides")} for r in rows]
+
+    assert results(_table(tmp_path / "py")) == results(tables["auto"])
+
+
 KILLABLE = """
 name = "killable"
 base = "case1"

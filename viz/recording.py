@@ -54,7 +54,6 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import rerun as rr
 import rerun.blueprint as rrb
-import trimesh
 from rerun.chunk import RrdReader
 
 from auv_mj.hull import ASSET_PATH
@@ -240,13 +239,43 @@ def _property_values(rows: Mapping[str, object]) -> rr.AnyValues:
     return rr.AnyValues(**values)
 
 
+def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices, triangles, vertex normals) of a triangle-mesh OBJ (``v`` and ``f`` lines,
+    1-based indices, optional ``/`` texture and normal indices ignored). Plain numpy: loading
+    trimesh (and the SciPy it imports) costs 0.7 s of every ``auv-mj run``; a test holds the
+    result equal to ``trimesh.load``. Normals: each face's area-weighted normal summed at its
+    vertices, normalised (smooth shading of the viewer only)."""
+    vertices: list[list[float]] = []
+    faces: list[list[int]] = []
+    for line in path.read_text().splitlines():
+        fields = line.split()
+        if not fields:
+            continue
+        if fields[0] == "v":
+            vertices.append([float(x) for x in fields[1:4]])
+        elif fields[0] == "f":
+            corners = [int(f.split("/")[0]) for f in fields[1:]]
+            faces += [[corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1)]
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    f = np.where(f < 0, f + len(v), f - 1)  # OBJ: 1-based, negative counts from the end
+    if len(f) and (f.min() < 0 or f.max() >= len(v)):
+        raise ValueError(f"{path}: a face refers to a vertex that is not there")
+    face_normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    normals = np.zeros_like(v)
+    for corner in range(3):
+        np.add.at(normals, f[:, corner], face_normals)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return v, f, normals / np.where(length > 0, length, 1.0)
+
+
 def _hull_mesh(path: Path, color: Rgb) -> rr.Mesh3D:
     """The hull OBJ of the MJCF (m, body frame, x forward) as a Mesh3D."""
-    mesh = trimesh.load(path, force="mesh")
+    vertices, faces, normals = read_obj(path)
     return rr.Mesh3D(
-        vertex_positions=np.asarray(mesh.vertices, dtype=np.float32),
-        triangle_indices=np.asarray(mesh.faces, dtype=np.uint32),
-        vertex_normals=np.asarray(mesh.vertex_normals, dtype=np.float32),
+        vertex_positions=vertices.astype(np.float32),
+        triangle_indices=faces.astype(np.uint32),
+        vertex_normals=normals.astype(np.float32),
         albedo_factor=color,
     )
 

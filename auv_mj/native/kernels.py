@@ -140,7 +140,7 @@ def sample(kind, t, tp):
 
 # --- controllers ------------------------------------------------------------------------------
 
-CT, SMC = 0, 1
+CT, SMC, CT_AW = 0, 1, 2
 CONTROLLER_SIZE = 40
 LOG_SIZE = 8  # at most this many controller-logged columns
 
@@ -206,6 +206,24 @@ def ct_step(meas, ref, state, cp, dt, log, pv, tau_d):
     log[4] = da * c - dw * s
     log[5] = da * s + dw * c
     return tau_u, tau_r
+
+
+def pack_ct_aw(params) -> np.ndarray:
+    """:class:`auv_mj.controllers.ct_aw.CTAWParams`: :func:`pack_ct`, the band at index 9."""
+    out = pack_ct(params)
+    out[9] = params.aw_band
+    return out
+
+
+@jit
+def ct_aw_step(meas, ref, state, cp, dt, log, pv, tau_d):
+    """:func:`auv_mj.controllers.ct_aw.step`: the CT step, then tau_c clamped to the band
+    (the identity inside it)."""
+    command = ct_step(meas, ref, state, cp, dt, log, pv, tau_d)
+    bu, br = cp[9] * cp[5], cp[9] * cp[6]
+    state[2] = min(max(state[2], -bu), bu)
+    state[3] = min(max(state[3], -br), br)
+    return command
 
 
 def pack_smc(params) -> np.ndarray:
@@ -300,7 +318,10 @@ def smc_step(meas, ref, state, sp, dt, log):
 
 @jit
 def control(kind, meas, ref, state, cp, dt, log, pv, tau_d):
-    """The controller ``kind`` (:data:`CT`, :data:`SMC`): one step, command returned."""
+    """The controller ``kind`` (:data:`CT`, :data:`SMC`, :data:`CT_AW`): one step, command
+    returned."""
     if kind == CT:
         return ct_step(meas, ref, state, cp, dt, log, pv, tau_d)
+    if kind == CT_AW:
+        return ct_aw_step(meas, ref, state, cp, dt, log, pv, tau_d)
     return smc_step(meas, ref, state, cp, dt, log)

@@ -166,11 +166,13 @@ def register_trajectory(cls: type, form: NativeTrajectory) -> None:
 
 def _register_builtins() -> None:
     from auv_mj.controllers.ct import CT
+    from auv_mj.controllers.ct_aw import CTAW
     from auv_mj.controllers.smc import SMC
     from auv_mj.trajectories import LineThenCircle, Sinusoid
 
     register_controller(CT, NativeController(kernels.CT, kernels.pack_ct, 4))
     register_controller(SMC, NativeController(kernels.SMC, kernels.pack_smc, 2))
+    register_controller(CTAW, NativeController(kernels.CT_AW, kernels.pack_ct_aw, 4))
     register_trajectory(Sinusoid, NativeTrajectory(kernels.SINUSOID, kernels.pack_sinusoid))
     register_trajectory(
         LineThenCircle, NativeTrajectory(kernels.LINE_THEN_CIRCLE, kernels.pack_line_then_circle)

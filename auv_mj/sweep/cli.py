@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from auv_mj.errors import guarded, quieten_libraries, signal_flag
-from auv_mj.sweep.execution import EXIT_OK, sweep
+from auv_mj.sweep.execution import EXIT_OK, POOLS, sweep
 from auv_mj.sweep.planning import override_text, plan
 from auv_mj.sweep.spec import InputError, SpecError, load_spec
 
@@ -24,8 +24,15 @@ def _parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=None,
-        help="local worker processes (default: os.cpu_count(); 0: run in this process, one "
-        "at a time); ignored with --scheduler",
+        help="local workers (default: os.cpu_count(); 0: run in this process, one at a "
+        "time); ignored with --scheduler",
+    )
+    p.add_argument(
+        "--pool",
+        choices=POOLS,
+        default="auto",
+        help="local workers as threads or processes (default auto: threads when every run "
+        "takes the compiled loop, which releases the GIL, else processes)",
     )
     p.add_argument(
         "--scheduler",
@@ -76,4 +83,5 @@ def _main(args) -> int:
         figures=not args.no_figures,
         runs=runs,
         force=args.force,
+        pool=args.pool,
     )

@@ -1,7 +1,9 @@
 """Running a plan: the executors, progress on stderr, signals, and :func:`sweep` (run or resume
 into a folder).
 
-Runs go to a local process pool (spawned: each process starts clean), to a Dask cluster
+Runs go to a local pool of threads when every run takes the compiled loop (it releases the
+GIL and shares nothing), else to a local process pool (spawned: each process starts clean),
+to a Dask cluster
 (``--scheduler``: the only module that imports Dask's client) or, with ``--workers 0``, run
 one at a time in this process. SIGINT/SIGTERM stop the sweep cleanly; a rerun resumes from
 the journal.
@@ -31,6 +33,7 @@ from auv_mj.sweep.table import column_order, table_rows
 from auv_mj.textio import write_atomic
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+POOLS = ("auto", "threads", "processes")
 
 
 class Progress:
@@ -122,8 +125,41 @@ def _import_client():
     return Client
 
 
+def on_threads(runs: Sequence[Run]) -> bool:
+    """True when every run takes the compiled loop (:func:`auv_mj.simulation.loop_engine`):
+    those release the GIL while they step and share nothing, so a pool of threads runs them
+    with no process start-up or per-worker import. What decides it is the engine, the
+    controller kind, the trajectory and the vehicle: one scenario of each combination is
+    resolved to find out."""
+    from auv_mj import simulation
+    from auv_mj.scenario import resolve
+
+    seen: dict[tuple, bool] = {}
+    for run in runs:
+        t = run.table
+        key = tuple(
+            repr(t.get(a, {}).get(b) if b else t.get(a))
+            for a, b in (
+                ("simulation", "engine"),
+                ("controller", "kind"),
+                ("trajectory", None),
+                ("vehicle", "model"),
+            )
+        )
+        if key not in seen:
+            try:
+                seen[key] = simulation.loop_engine(resolve(t)) == "native"
+            except Exception:
+                seen[key] = False  # the run itself will report what is wrong
+        if not seen[key]:
+            return False
+    return True
+
+
 @contextlib.contextmanager
-def _executor(workers: int, scheduler: str | None) -> Iterator[tuple[cf.Executor, int]]:
+def _executor(
+    workers: int, scheduler: str | None, threads: bool = False
+) -> Iterator[tuple[cf.Executor, int]]:
     """(executor, how many runs to keep in flight)."""
     if scheduler:
         Client = _import_client()
@@ -139,6 +175,13 @@ def _executor(workers: int, scheduler: str | None) -> Iterator[tuple[cf.Executor
         return
     if workers == 0:
         yield InlineExecutor(), 1
+        return
+    if threads:
+        pool = cf.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="auv-mj-run")
+        try:
+            yield pool, 2 * workers
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
         return
     ctx = multiprocessing.get_context("spawn")  # each process starts clean: own MuJoCo callbacks
     pool = cf.ProcessPoolExecutor(
@@ -223,23 +266,27 @@ def sweep(
     figures: bool = True,
     runs: Sequence[Run] | None = None,
     force: bool = False,
+    pool: str = "auto",
 ) -> int:
     """Run (or resume) ``spec`` into ``out``; returns the exit status (EXIT_*,
     :mod:`auv_mj.sweep` says when).
 
     ``runs`` is ``plan(spec)`` if the caller already has it. The folder is owned by this
     sweep (:mod:`auv_mj.outdir`: one writer, a manifest); a folder holding files of the
-    sweep's output names that no sweep wrote is refused unless ``force``.
+    sweep's output names that no sweep wrote is refused unless ``force``. ``pool``: local
+    workers as ``threads``, ``processes``, or ``auto`` (threads when :func:`on_threads`).
     """
+    if pool not in POOLS:
+        raise InputError(f"pool must be one of {list(POOLS)}, got {pool!r}")
     runs = plan(spec) if runs is None else runs
     if scheduler:
         _import_client()  # before anything is written
         _check_scheduler(scheduler)
     with outdir.owned(out, "sweep", force=force, resume=True) as own:
-        return _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force)
+        return _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force, pool)
 
 
-def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force) -> int:
+def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force, pool) -> int:
     foreign = outdir.foreign(out, OUTPUT_NAMES)
     if foreign and not force:
         raise InputError(
@@ -304,9 +351,14 @@ def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force)
                 rebuild()
                 last_rebuild[0] = time.perf_counter()
 
+        threads = scheduler is None and n > 0 and pool != "processes"
+        threads = threads and (pool == "threads" or on_threads(todo))
+        if not quiet and scheduler is None and n > 0:
+            how = "threads (compiled loop)" if threads else "processes"
+            print(f"sweep {spec.name}: {n} worker {how}", file=sys.stderr)
         progress.update(force=True)
         try:
-            with _stop_flag() as flag, _executor(n, scheduler) as (executor, window):
+            with _stop_flag() as flag, _executor(n, scheduler, threads) as (executor, window):
                 lost = _run_all(todo, executor, window, on_row, flag)
                 interrupted = bool(flag[0])
         finally:

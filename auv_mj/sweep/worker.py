@@ -7,6 +7,7 @@ its module path, ``auv_mj.sweep.worker.execute``); it writes no files. Each row 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import math
@@ -23,7 +24,8 @@ import numpy as np
 from auv_mj import textio
 from auv_mj.scenario import resolve
 
-_RUN_LOCK = threading.Lock()  # a Dask worker with several threads runs one simulation at a time
+_RUN_LOCK = threading.Lock()  # Python-engine runs in one process go one at a time
+_NO_LOCK = contextlib.nullcontext()
 
 
 def _plain(value: Any) -> Any:
@@ -99,21 +101,25 @@ def _partial_row(exc: Exception) -> dict[str, Any]:
 
 def execute(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one resolved scenario (``task["scenario"]``), no outputs written; return its row
-    as plain JSON-able values. Exceptions become ``status = "error"`` rows."""
-    t0 = time.perf_counter()
-    with _RUN_LOCK:
-        try:
-            from auv_mj import outputs, simulation
+    as plain JSON-able values. Exceptions become ``status = "error"`` rows.
 
-            scenario = resolve(task["scenario"])
+    Runs on the compiled loop share nothing, so threads run them at once; Python-engine runs
+    in one process share MuJoCo's one control callback and go one at a time."""
+    from auv_mj import outputs, simulation
+
+    t0 = time.perf_counter()
+    try:
+        scenario = resolve(task["scenario"])
+        lock = _RUN_LOCK if simulation.loop_engine(scenario) != "native" else _NO_LOCK
+        with lock:
             result = simulation.run(scenario)
-            row = flatten(outputs.metrics(result))
-            row.update(_extras(result))
-            # the controller's own convergence measure (eta_e2 for CT's reference point)
-            row["settling_time"] = row.get(scenario.controller_class.settling_metric)
-        except Exception as exc:  # a run that raises is a result, not the end of the sweep
-            row = _partial_row(exc)
-            row.update(status="error", message=f"{type(exc).__name__}: {exc}")
+        row = flatten(outputs.metrics(result))
+        row.update(_extras(result))
+        # the controller's own convergence measure (eta_e2 for CT's reference point)
+        row["settling_time"] = row.get(scenario.controller_class.settling_metric)
+    except Exception as exc:  # a run that raises is a result, not the end of the sweep
+        row = _partial_row(exc)
+        row.update(status="error", message=f"{type(exc).__name__}: {exc}")
     if row.get("wall_time") is None:
         row["wall_time"] = time.perf_counter() - t0
     row["run_id"] = task["run_id"]
