@@ -22,6 +22,7 @@ equations of motion, rigid plus added mass, for the current acceleration and app
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -368,6 +369,27 @@ def _rigid_diagonal(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, 
     return float(full[0, 0]), float(full[-1, -1])
 
 
+def _compiled(mjcf: Path, engine: str) -> mujoco.MjModel:
+    """A fresh copy of the model compiled from ``mjcf`` (for the native engine with the
+    handler's tag slots): each file is compiled once per process while it is unchanged (its
+    size and modification time), then copied (``mj_copyModel``, 0.7 ms instead of 4 ms)."""
+    stat = mjcf.stat()
+    return copy.copy(_compile(mjcf.resolve(), engine, stat.st_size, stat.st_mtime_ns))
+
+
+@functools.lru_cache(maxsize=16)
+def _compile(mjcf: Path, engine: str, size: int, mtime: int) -> mujoco.MjModel:
+    del size, mtime  # the cache key: a changed file compiles again
+    with callbacks.suspended():  # compiling fails while a Python callback is installed
+        if engine != "native":
+            return mujoco.MjModel.from_xml_path(str(mjcf))
+        from auv_mj.native.hydro import NUMERIC, RESERVED
+
+        spec = mujoco.MjSpec.from_file(str(mjcf))  # the same model, with the tag slots
+        spec.add_numeric(name=NUMERIC, size=RESERVED, data=[0.0] * RESERVED)
+        return spec.compile()
+
+
 @functools.cache
 def planar_vehicle(mjcf: Path, body: str) -> bool:
     """Whether the vehicle MJCF ``mjcf`` (its ``body``) is the planar slide-slide-hinge hull
@@ -465,15 +487,7 @@ class Plant:
         v = vehicles.resolve(vehicle)
         if params is None:
             params = v.params
-        with callbacks.suspended():  # compiling fails while a Python callback is installed
-            if engine == "native":  # the same model with the native handler's tag slots
-                from auv_mj.native.hydro import NUMERIC, RESERVED
-
-                spec = mujoco.MjSpec.from_file(str(path or v.mjcf))
-                spec.add_numeric(name=NUMERIC, size=RESERVED, data=[0.0] * RESERVED)
-                model = spec.compile()
-            else:
-                model = mujoco.MjModel.from_xml_path(str(path or v.mjcf))
+        model = _compiled(Path(path or v.mjcf), engine)
         if path is None:
             joints = tuple(model.joint(i).name for i in range(model.njnt))
             if joints != v.joints:

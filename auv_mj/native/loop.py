@@ -251,13 +251,15 @@ class Compiled:
     @staticmethod
     def finish(buf: np.ndarray, start: int, stop: int) -> None:
         """Fill the tracking-error columns of rows [start, stop) with CPython's math.hypot
-        (correctly rounded in 3.11's algorithm; numba's and numpy's round differently in the
-        last bit, and the engines are meant to write the same bytes)."""
-        hypot = math.hypot
+        (correctly rounded by 3.11's own algorithm; numba's, numpy's and the C library's
+        round differently in the last bit for about 0.5 % of arguments, and the engines are
+        meant to write the same bytes). The differences are IEEE subtractions, the same in
+        numpy as in Python."""
         rows = buf[start:stop]
-        x, y, xd, yd, xr, yr = (rows[:, i].tolist() for i in (1, 2, 7, 8, 10, 11))
-        rows[:, 14] = [hypot(a - c, b - d) for a, b, c, d in zip(x, y, xd, yd, strict=True)]
-        rows[:, 15] = [hypot(a - c, b - d) for a, b, c, d in zip(xr, yr, xd, yd, strict=True)]
+        x, y, xd, yd, xr, yr = (rows[:, i] for i in (1, 2, 7, 8, 10, 11))
+        hypot = math.hypot
+        rows[:, 14] = list(map(hypot, (x - xd).tolist(), (y - yd).tolist()))
+        rows[:, 15] = list(map(hypot, (xr - xd).tolist(), (yr - yd).tolist()))
 
     def accumulated(self) -> tuple[int, int, float, float]:
         """(over_u, over_r, tv_u, tv_r): the per-step metrics the Python loop accumulates."""
