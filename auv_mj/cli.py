@@ -139,7 +139,8 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
         f"{values['scenario']} ({values['controller'].upper()}): {values['status']}"
         + (f" - {values['message']}" if values["message"] else ""),
         f"  simulated {values['sim_time']:.1f} s in {values['steps']} steps, "
-        f"wall {values['wall_time']:.2f} s ({f(values['realtime_factor'], '{:.0f}')}x real time)",
+        f"wall {values['wall_time']:.2f} s ({f(values['realtime_factor'], '{:.0f}')}x real time, "
+        f"{_engine(values)})",
         f"  last 100 s: eta_e1 mean {f(values['eta_e1']['mean'])} m, "
         f"eta_e2 mean {f(values['eta_e2']['mean'])} m, |psi_e| mean "
         f"{f(values['abs_psi_e']['mean'])} rad",
@@ -150,6 +151,14 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
         f"  outputs in {out}/",
     ]
     return "\n".join(lines)
+
+
+def _engine(values: dict) -> str:
+    engine = values.get("engine") or {}
+    loop, hydro = engine.get("loop"), engine.get("hydrodynamics")
+    if loop == hydro:
+        return f"{loop} engine"
+    return f"{loop} loop, {hydro} hydrodynamics"
 
 
 def _exit_status(values: dict) -> int:

@@ -262,6 +262,8 @@ def metrics(result: RunResult) -> dict:
         "sim_time": sim_time,
         "wall_time": result.wall_time,
         "realtime_factor": sim_time / result.wall_time if result.wall_time > 0 else None,
+        # how it ran, not what: both engines give the same numbers (tests/test_native.py)
+        "engine": {"loop": result.engine[0], "hydrodynamics": result.engine[1]},
         "window": sample["window"],
         "eta_e1": sample["eta_e1"],
         "eta_e2": sample["eta_e2"],

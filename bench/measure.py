@@ -673,12 +673,11 @@ def native_values(rows: list[Row], pvs: tuple[float, int] | None, sim_time: floa
     }
     for c in CASES:
         values[f"native_closed_{c}_x"] = per_step_ratio(r[f"closed_{c}"], floor)
-    if pvs is not None:
-        wall, n = pvs
-        values["pvs_us"] = wall / n * 1e6
-        values["pvs_rtf"] = n * PVS_DT / wall
-        values["native_vs_pvs"] = (sim_time / r["closed"].wall) / values["pvs_rtf"]
-        values["shell_vs_pvs"] = (sim_time / r["shell"].wall) / values["pvs_rtf"]
+    wall, n = pvs if pvs is not None else (math.nan, 1)  # nan: not run (no --pvs)
+    values["pvs_us"] = wall / n * 1e6
+    values["pvs_rtf"] = n * PVS_DT / wall
+    values["native_vs_pvs"] = (sim_time / r["closed"].wall) / values["pvs_rtf"]
+    values["shell_vs_pvs"] = (sim_time / r["shell"].wall) / values["pvs_rtf"]
     return values
 
 

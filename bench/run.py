@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Case 1: {sc.t_end:.1f} s, {n} steps; {reps} repetitions per row")
 
     if args.write and args.pvs is None:
-        ap.error("--write needs --pvs CHECKOUT: the page compares with Fossen's simulator")
+        print("bench: no --pvs CHECKOUT: Fossen's simulator is not run; its numbers read nan")
     first_run, cached_load = measure.compile_costs()
     print(f"native engine: first run {first_run:.1f} s (compiling), then {cached_load:.2f} s")
     refs: dict = {}

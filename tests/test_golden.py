@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_runs.json").read_text())["runs"]
-TIMINGS = ("wall_time", "realtime_factor")
+TIMINGS = ("wall_time", "realtime_factor", "engine")  # how it ran, not what it computed
 
 
 def checksums(folder: Path) -> dict[str, str]:

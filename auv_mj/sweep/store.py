@@ -27,8 +27,9 @@ OUTPUT_NAMES = (
 )  # fmt: skip
 """What a sweep writes into its folder (``figures/`` holds its PNGs)."""
 
-TIMING_COLUMNS = ("wall_time", "realtime_factor")
-"""Columns that differ between two executions of the same sweep (everything else is equal)."""
+TIMING_COLUMNS = ("wall_time", "realtime_factor", "engine_loop", "engine_hydrodynamics")
+"""Columns that may differ between two executions of the same sweep: how long a run took and
+which engine ran it (the engines give the same numbers); everything else is equal."""
 
 
 def read_journal(path: Path) -> dict[str, dict]:
