@@ -7,6 +7,12 @@ and yaw moment tau_r (N m). Disturbance: the body-frame total disturbance
 
 The controllers use :func:`f_uvr` (f_u, f_v, f_r of eq. (3)); the tests integrate
 :func:`derivative` with SciPy as the reference for the MuJoCo plant.
+
+Ocean currents (not the paper; ``docs/plant.md``): with a current field
+(:mod:`auv_mj.currents`) the added-mass, Munk and damping terms act on nu_r = nu - nu_c and the
+added mass feels the current's rate, ``M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r)
+nu_r + D(nu_r) nu_r = tau + tau_d``: the same as eq. (3) with the extra body-frame force
+:func:`current_force`, ``tau_c = h(nu_r) + M_A nu_c_dot - h(nu)``.
 """
 
 from __future__ import annotations
@@ -28,6 +34,35 @@ def f_uvr(u: float, v: float, r: float, p: VehicleParams) -> tuple[float, float,
     hx, hy, hn = planar_force(u, v, r, p)
     m = p.m
     return (m * v * r + hx) / p.m11, (-m * u * r + hy) / p.m22, hn / p.m33
+
+
+def f_uvr_current(
+    u: float, v: float, r: float, uc: float, vc: float, ucd: float, vcd: float, p: VehicleParams
+) -> tuple[float, float, float]:
+    """f of eq. (3) in a current: rigid-body Coriolis terms on nu, the hydrodynamic force on
+    nu_r = (u - u_c, v - v_c, r), plus M_A nu_c_dot (the added mass of the water the current
+    accelerates past the hull); (u_c, v_c) and their rate from :func:`auv_mj.currents.body_current`.
+    """
+    hx, hy, hn = planar_force(u - uc, v - vc, r, p)
+    a1, a2, _, _, _, _ = p.added_mass
+    m = p.m
+    return (
+        (m * v * r + hx + a1 * ucd) / p.m11,
+        (-m * u * r + hy + a2 * vcd) / p.m22,
+        hn / p.m33,
+    )
+
+
+def current_force(
+    u: float, v: float, r: float, uc: float, vc: float, ucd: float, vcd: float, p: VehicleParams
+) -> tuple[float, float, float]:
+    """tau_c = h(nu_r) + M_A nu_c_dot - h(nu) (N, N, N m): what the current adds to the
+    still-water model of eq. (2), as a body-frame force. The motion in a current is exactly
+    eq. (3) with tau_d + tau_c in place of tau_d."""
+    rx, ry, rn = planar_force(u - uc, v - vc, r, p)
+    hx, hy, hn = planar_force(u, v, r, p)
+    a1, a2, _, _, _, _ = p.added_mass
+    return rx + a1 * ucd - hx, ry + a2 * vcd - hy, rn - hn
 
 
 def body_acceleration(
@@ -60,10 +95,34 @@ def derivative(
     tau_r: float,
     tau_d: tuple[float, float, float],
     p: VehicleParams,
+    current=None,
+    t: float = 0.0,
 ) -> np.ndarray:
-    """Time derivative of ``(x, y, psi, u, v, r)``: eqs. (1) and (3)."""
-    _, _, psi, u, v, r = (float(s) for s in state)
-    return np.array(kinematics(psi, u, v, r) + body_acceleration(u, v, r, tau_u, tau_r, tau_d, p))
+    """Time derivative of ``(x, y, psi, u, v, r)``: eqs. (1) and (3).
+
+    ``current``: an :class:`auv_mj.currents.CurrentField` (None: still water), sampled at
+    time ``t`` and the state's position."""
+    x, y, psi, u, v, r = (float(s) for s in state)
+    if current is None:
+        return np.array(
+            kinematics(psi, u, v, r) + body_acceleration(u, v, r, tau_u, tau_r, tau_d, p)
+        )
+    from auv_mj.currents import body_current
+
+    xd, yd, rd = kinematics(psi, u, v, r)
+    c, s = math.cos(psi), math.sin(psi)
+    uc, vc, ucd, vcd = body_current(current.sample(t, x, y), c, s, xd, yd, r)
+    fu, fv, fr = f_uvr_current(u, v, r, uc, vc, ucd, vcd, p)
+    return np.array(
+        (
+            xd,
+            yd,
+            rd,
+            fu + (tau_u + tau_d[0]) / p.m11,
+            fv + tau_d[1] / p.m22,
+            fr + (tau_r + tau_d[2]) / p.m33,
+        )
+    )
 
 
 def kinetic_energy(u: float, v: float, r: float, p: VehicleParams) -> float:

@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from auv_mj import callbacks, vehicles
+from auv_mj.currents import body_current
 from auv_mj.hydro import body_force, planar_force
 from auv_mj.integrators import ENGINES
 from auv_mj.params import VehicleParams
@@ -122,6 +123,8 @@ class Hydrodynamics:
         self.native = None  # a native.hydro.Context once enable_native() was called
         self._current = [0.0] * 6  # nu_c, 6-DOF order; mutated in place, the handlers read it
         self._current_planar = [0.0, 0.0, 0.0]  # its (u_c, v_c, r_c), for the planar handler
+        self._field = None  # an earth-frame current field (auv_mj.currents), or None
+        self._set_planar_field = lambda field: None  # rebound by _make_planar
         self.set_disturbance(None)
         self.general = self._make_general(model, data)
         self.handler: callbacks.Handler = (
@@ -139,9 +142,9 @@ class Hydrodynamics:
         """Set nu_c (one entry per :attr:`nu_index` component; None: still water). Read at
         every evaluation, so it may change between steps, also inside ``with plant:``.
 
-        The added-mass acceleration term stays -M_A nu_dot: exact for a current constant in
-        the body frame; a current fixed in the earth frame also needs its rate
-        nu_c_dot = -omega x nu_c, which is not modelled yet.
+        This nu_c is held constant in the body frame (nu_c_dot = 0), so the added-mass
+        term stays -M_A nu_dot; a current given in the earth frame, whose body-frame value
+        turns with the hull and varies along its path, is :meth:`set_current_field`.
         """
         n = len(self.nu_index)
         values = (0.0,) * n if nu_c is None else tuple(float(x) for x in nu_c)
@@ -157,6 +160,25 @@ class Hydrodynamics:
             self._set_planar_moving(any(x != 0.0 for x in self._current_planar))
         if self.native is not None:
             self.native.set_current(tuple(self._current_planar))
+
+    @property
+    def current_field(self):
+        """The earth-frame current field (:class:`auv_mj.currents.CurrentField`), or None."""
+        return self._field
+
+    def set_current_field(self, field) -> None:
+        """An earth-frame current (:class:`auv_mj.currents.CurrentField`; None: none), sampled
+        at every evaluation at the stage's time and the body's position: nu_c = R^T V_c and
+        its rate nu_c_dot along the motion (:func:`auv_mj.currents.body_current`) enter as
+        h(nu_r) + M_A nu_c_dot (docs/plant.md). It replaces the body-frame :attr:`current`
+        (which stays as set, unused, while a field is on). With a field the disturbance is
+        called as tau_d(t, nu) (eq. (40) on the f of eq. (3) at nu, as in still water), and
+        the Python handler steps (the compiled one has no fields).
+        """
+        if field is not None and not callable(getattr(field, "sample", None)):
+            raise ValueError(f"current field must have a sample(t, x, y) method, got {field!r}")
+        self._field = field
+        self._set_planar_field(field)
 
     # --- the compiled handler ------------------------------------------------------------
     def enable_native(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -176,9 +198,10 @@ class Hydrodynamics:
 
     @property
     def native_ready(self) -> bool:
-        """True when the compiled handler runs this simulation's hydrodynamics: enabled, and
-        the disturbance has a compiled form (none, a constant, eq. (40))."""
-        return self.native is not None and self._native_disturbance
+        """True when the compiled handler runs this simulation's hydrodynamics: enabled, the
+        disturbance has a compiled form (none, a constant, eq. (40)) and no earth-frame current
+        field is set (the compiled handler serves a body-frame :attr:`current` only)."""
+        return self.native is not None and self._native_disturbance and self._field is None
 
     def _sync_native_disturbance(self) -> None:
         from auv_mj.disturbances import Disturbance as Eq40  # exactly eq. (40), no subclass
@@ -255,12 +278,21 @@ class Hydrodynamics:
         fwd_actuation, cos, sin = mujoco.mj_fwdActuation, math.cos, math.sin
         current = self._current_planar  # (u_c, v_c, r_c), updated in place by set_current
         moving = False  # nu_c != 0; rebound by set_current (through set_moving below)
+        field = None  # an earth-frame current field; rebound by set_current_field
+        sample = None  # its sample method
+        a1_, a2_ = a1, a2
 
         def set_moving(flag: bool) -> None:
             nonlocal moving
             moving = flag
 
+        def set_field(new) -> None:
+            nonlocal field, sample
+            field, sample = new, (None if new is None else new.sample)
+
         self._set_planar_moving = set_moving
+        self._set_planar_field = set_field
+        set_field(self._field)
 
         def planar(m: mujoco.MjModel, d: mujoco.MjData) -> None:
             if d is not data:
@@ -280,7 +312,13 @@ class Hydrodynamics:
                 fx, fy, fn = p0 + q0 + t0, p1 + q1 + t1, p2 + q2 + t2
                 fbu, fbv = c * fx + s * fy, -s * fx + c * fy
                 # hydrodynamics on the velocity relative to the water, nu_r = nu - nu_c
-                if moving:
+                if field is not None:  # earth-frame field: h(nu_r) + M_A nu_c_dot
+                    uc, vc, ucd, vcd = body_current(sample(d.time, qpos[0], qpos[1]), c, s,
+                                                    xd, yd, r)  # fmt: skip
+                    hx, hy, hn = planar_force(u - uc, v - vc, r, params)
+                    hx += a1_ * ucd
+                    hy += a2_ * vcd
+                elif moving:
                     uc, vc, rc = current
                     hx, hy, hn = planar_force(u - uc, v - vc, r - rc, params)
                 else:  # still water, nu_r = nu: skip the subtraction (a cell read, no more)
@@ -292,7 +330,14 @@ class Hydrodynamics:
                 f_v = (hy - m_lin * u * r) * inv_v
                 f_r = hn * inv_r
                 if self._disturbance_f is not None:
-                    d1, d2, d3 = self._disturbance_f(d.time, f_u, f_v, f_r)
+                    if field is None:
+                        d1, d2, d3 = self._disturbance_f(d.time, f_u, f_v, f_r)
+                    else:  # eq. (40) on the f of eq. (3) at nu, as tau_d(t, nu) has it
+                        sx, sy, sn = planar_force(u, v, r, params)
+                        d1, d2, d3 = self._disturbance_f(
+                            d.time, (sx + m_lin * v * r) * inv_u, (sy - m_lin * u * r) * inv_v,
+                            sn * inv_r,
+                        )  # fmt: skip
                 elif self._disturbed:
                     d1, d2, d3 = self._disturbance(d.time, (u, v, r))
                 else:
@@ -342,10 +387,28 @@ class Hydrodynamics:
                 dist = [0.0] * 6
                 for i, x in zip(index, tau_d, strict=True):
                     dist[i] = x
+                field = self._field
+                if field is None:  # a body-frame nu_c, held in the body frame
+                    water, water_dot = current, (0.0,) * 6
+                else:  # the earth-frame field at the body origin: nu_c = R^T V_c, its rate
+                    rot = d.xmat[body].reshape(3, 3)  # body to world
+                    pos, pdot = d.xpos[body], rot @ lin  # the origin's world velocity
+                    vx, vy, vxt, vyt, vxx, vxy, vyx, vyy = field.sample(d.time, pos[0], pos[1])
+                    world = np.array((vx, vy, 0.0))
+                    accel = np.array(
+                        (vxt + vxx * pdot[0] + vxy * pdot[1], vyt + vyx * pdot[0] + vyy * pdot[1],
+                         0.0)
+                    )  # fmt: skip
+                    nu_c = rot_t @ world
+                    nu_c_dot = rot_t @ accel - np.cross(ang, nu_c)
+                    water = (*nu_c.tolist(), 0.0, 0.0, 0.0)
+                    water_dot = (*nu_c_dot.tolist(), 0.0, 0.0, 0.0)
                 # hydrodynamics on the velocity relative to the water, nu_r = nu - nu_c
-                nu_r = tuple(a - b for a, b in zip(full, current, strict=True))
+                nu_r = tuple(a - b for a, b in zip(full, water, strict=True))
                 wrench = np.array(body_force(nu_r, params))
                 wrench += dist
+                if field is not None:
+                    wrench += added @ np.array(water_dot)  # + M_A nu_c_dot
                 mujoco.mj_fullM(m, d, mass)
                 forces = d.qfrc_passive + d.qfrc_applied + d.qfrc_actuator - d.qfrc_bias
                 jac_t_added = jac.T @ added
@@ -563,6 +626,16 @@ class Plant:
     def current(self) -> tuple[float, ...]:
         """nu_c, zero unless :meth:`set_current` was called."""
         return self.hydro.current
+
+    def set_current_field(self, field) -> None:
+        """An earth-frame current field (:mod:`auv_mj.currents`), or None. See
+        :meth:`Hydrodynamics.set_current_field`."""
+        self.hydro.set_current_field(field)
+
+    @property
+    def current_field(self):
+        """The earth-frame current field, or None."""
+        return self.hydro.current_field
 
     # --- state ---------------------------------------------------------------------------
     def reset(

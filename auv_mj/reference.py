@@ -7,6 +7,7 @@ with switch times on step boundaries the comparison is like for like.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 from collections.abc import Callable, Sequence
 
@@ -30,12 +31,25 @@ def open_loop(
     t_eval: np.ndarray | None = None,
     rtol: float = 1e-12,
     atol: float = 1e-12,
+    current=None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Integrate eqs. (1)-(3) under ``schedule``; returns (t, states) with states (n, 6).
 
     ``disturbance(t, nu)``, nu = (u, v, r), is the body-frame tau_d, as the plant takes it.
+    ``current``: an ocean current field (:mod:`auv_mj.currents`, not the paper), or None;
+    the integration restarts at its knots (where its rate jumps), as at input switches.
     """
     dist = disturbance or (lambda t, nu: (0.0, 0.0, 0.0))
+    if current is not None and current.knots:
+        starts = [s[0] for s in schedule]
+        extra = []
+        for knot in current.knots:
+            if knot >= t_end:
+                break
+            if knot not in starts:
+                k = bisect.bisect_right(starts, knot) - 1
+                extra.append((knot, schedule[k][1], schedule[k][2]))
+        schedule = sorted([*schedule, *extra], key=lambda e: e[0])
     bounds = [s[0] for s in schedule[1:]] + [t_end]
     state = np.asarray(state0, dtype=float)
     ts, ys = [np.array([0.0])], [state[None, :]]
@@ -44,13 +58,15 @@ def open_loop(
             continue
 
         def rhs(t, s, tau_u=tau_u, tau_r=tau_r):
-            return derivative(s, tau_u, tau_r, dist(t, (s[3], s[4], s[5])), params)
+            return derivative(s, tau_u, tau_r, dist(t, (s[3], s[4], s[5])), params, current, t)
 
         inside = None
         if t_eval is not None:
             inside = t_eval[(t_eval > t0) & (t_eval <= t1)]
             if inside.size == 0 or inside[-1] != t1:
                 inside = np.append(inside, t1)
+        if current is not None:
+            current.hold(t0)  # the piece of a field whose rate jumps at its knots
         sol = solve_ivp(rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol, t_eval=inside)
         if not sol.success:
             raise RuntimeError(f"reference integration failed: {sol.message}")

@@ -53,7 +53,11 @@ def run_info(scenario) -> dict:
     offset = scenario.controller().reference_offset(scenario.controller_params())
     if offset > 0:
         info["l"] = offset
-    info["schema"] = schema_for(scenario.kind)
+    info["schema"] = schema_for(scenario)  # with the current's signals when there is one
+    field = scenario.current_field()
+    if field is not None:  # drawn by the figures and the recording (not the paper)
+        info["current"] = {"label": field.label, "spatial": field.spatial,
+                           "velocity": field.velocity}  # fmt: skip
     info["hull_mesh"] = scenario.vehicle_model.hull_mesh  # None: the recording shows a marker
     return info
 
@@ -98,7 +102,7 @@ def simulate_into(
             own.plan(out / "recording.rrd")
     outputs.write_atomic(out / "scenario.toml", scenario.to_toml())
     note(out / "scenario.toml")
-    names = schema_for(scenario.kind).names
+    names = schema_for(scenario).names
     csv = outputs.CsvStream(out / "timeseries.csv", names)
     figure_series = outputs.FigureSeries(names, expected_rows(scenario))
     sinks = [csv, figure_series]

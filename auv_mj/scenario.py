@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from auv_mj import controllers, inputs, vehicles
+from auv_mj import controllers, currents, inputs, vehicles
 from auv_mj.controllers.base import ControlContext, Controller, ParamError
 from auv_mj.disturbances import DisturbanceParams
 from auv_mj.integrators import ENGINES, INTEGRATOR_NAMES
@@ -48,6 +48,7 @@ MAX_COORDINATE = 1e9
 
 DEFAULT_KIND = "ct"
 DEFAULT_VEHICLE = "remus100"
+DEFAULT_CURRENT = "none"
 
 DEFAULTS: dict[str, Any] = {
     "name": "scenario",
@@ -71,21 +72,29 @@ DEFAULTS: dict[str, Any] = {
         "model": DEFAULT_VEHICLE,
         **dataclasses.asdict(vehicles.get(DEFAULT_VEHICLE).params),
     },
+    "current": {"kind": DEFAULT_CURRENT},
 }
 """Every key a scenario may hold, with its default (the paper's Case 1 where it has one).
 ``[controller]`` holds ``kind`` and the keys the chosen controller declares
-(:meth:`auv_mj.controllers.Controller.keys`); shown here for the default kind."""
+(:meth:`auv_mj.controllers.Controller.keys`); shown here for the default kind. ``[current]``
+holds ``kind`` (default ``none``: still water, the paper's model) and the keys that kind
+declares (:mod:`auv_mj.currents`, ``docs/currents.md``)."""
 
 
 def defaults_for(
-    kind: str, base_dir: str | Path | None = None, model: str = DEFAULT_VEHICLE
+    kind: str,
+    base_dir: str | Path | None = None,
+    model: str = DEFAULT_VEHICLE,
+    current: str = DEFAULT_CURRENT,
 ) -> dict[str, Any]:
-    """:data:`DEFAULTS` with the ``[controller]`` table of ``kind`` and the ``[vehicle]``
-    coefficients of vehicle ``model`` (:mod:`auv_mj.vehicles`)."""
+    """:data:`DEFAULTS` with the ``[controller]`` table of ``kind``, the ``[vehicle]``
+    coefficients of vehicle ``model`` (:mod:`auv_mj.vehicles`) and the ``[current]`` keys of
+    current kind ``current`` (:mod:`auv_mj.currents`)."""
     canonical, cls = controllers.resolve(kind, base_dir)
     table = copy.deepcopy(DEFAULTS)
     table["controller"] = {"kind": canonical, **cls.keys()}
     table["vehicle"] = {"model": model, **dataclasses.asdict(vehicles.get(model).params)}
+    table["current"] = {"kind": current, **copy.deepcopy(dict(currents.get(current).keys))}
     return table
 
 
@@ -311,6 +320,15 @@ class Scenario:
         )
 
     @property
+    def has_current(self) -> bool:
+        """True when the scenario has an ocean current (``current.kind`` is not ``none``)."""
+        return self.table["current"]["kind"] != DEFAULT_CURRENT
+
+    def current_field(self) -> currents.CurrentField | None:
+        """The run's current field (:mod:`auv_mj.currents`), None for still water."""
+        return currents.build(self.table["current"], self.t_end)
+
+    @property
     def disturbance(self) -> DisturbanceParams:
         d = dict(self.table["disturbance"])
         for k, v in d.items():
@@ -334,9 +352,12 @@ def resolve(
     """
     kind = _chosen(table, overrides, "controller", "kind", DEFAULT_KIND)
     model = _chosen(table, overrides, "vehicle", "model", DEFAULT_VEHICLE)
+    current = _chosen(table, overrides, "current", "kind", DEFAULT_CURRENT)
     try:
-        merged = defaults_for(kind, base_dir, model)
+        merged = defaults_for(kind, base_dir, model, current)
     except controllers.ControllerError as exc:
+        raise ScenarioError(str(exc)) from None
+    except currents.CurrentError as exc:  # an unknown current kind
         raise ScenarioError(str(exc)) from None
     except ValueError as exc:  # an unknown vehicle model
         raise ScenarioError(f"'vehicle.model': {exc}") from None
@@ -349,6 +370,17 @@ def resolve(
         raise ScenarioError(_other_kind_hint(str(exc), canonical)) from None
     merged["controller"]["kind"] = canonical
     _validate(merged)
+    try:
+        merged["current"] = currents.check(merged["current"], base_dir)
+    except currents.CurrentError as exc:
+        raise ScenarioError(str(exc)) from None
+    c = merged["current"]
+    if c["kind"] == "gauss_markov" and merged["t_end"] / c["sample_time"] > currents.MAX_GM_SAMPLES:
+        raise ScenarioError(
+            f"'t_end' / 'current.sample_time' = {merged['t_end'] / c['sample_time']:.3g} "
+            f"samples; at most {currents.MAX_GM_SAMPLES:.0e} are allowed (drawn up front): "
+            "raise current.sample_time or shorten t_end"
+        )
     return Scenario(merged)
 
 
@@ -366,7 +398,17 @@ def _chosen(table: dict, overrides, section: str, key: str, default: str) -> str
 
 
 def _other_kind_hint(message: str, kind: str) -> str:
-    """Say so when an unknown ``controller.`` key is one another registered kind declares."""
+    """Say so when an unknown ``controller.`` (or ``current.``) key is one another registered
+    kind declares."""
+    current = re.match(r"unknown scenario key 'current\.(\w+)'", message)
+    if current is not None:
+        owners = [n for n, k in currents.KINDS.items() if current.group(1) in k.keys]
+        if owners:
+            return (
+                f"'current.{current.group(1)}' is a key of current kind {' and '.join(owners)}; "
+                "set current.kind to one of them"
+            )
+        return message
     match = re.match(r"unknown scenario key 'controller\.(\w+)'", message)
     if match is None:
         return message

@@ -128,6 +128,32 @@ LOOP_PANELS: tuple[Panel, ...] = (
 )
 """The loop's plots; a controller's panels are added after them."""
 
+CURRENT_SIGNALS: tuple[Signal, ...] = (
+    _s("u_c", "m/s", "ocean current at the vehicle, body frame, surge component (not the "
+       "paper; logged only with a [current])", "current/velocity", "u_c"),
+    _s("v_c", "m/s", "ocean current at the vehicle, body frame, sway component",
+       "current/velocity", "v_c"),
+    _s("tau_c1", "N", "the current's equivalent disturbance h(nu_r) + M_A nu_c_dot - h(nu), "
+       "surge", "current/force", "tau_c1 (surge)"),
+    _s("tau_c2", "N", "the current's equivalent disturbance, sway", "current/force",
+       "tau_c2 (sway)"),
+    _s("tau_c3", "N m", "the current's equivalent disturbance, yaw", "current/force",
+       "tau_c3 (yaw)"),
+    _s("crab", "rad", "crab angle psi - chi, chi = atan2(y', x') the course over ground",
+       "current/crab", "crab angle psi - chi", angle=True),
+)  # fmt: skip
+"""What a run with an ocean current logs after the controller's signals (docs/currents.md):
+only such runs log them, so a run without a current keeps its columns."""
+
+CURRENT_PANELS: tuple[Panel, ...] = (
+    Panel("current/velocity", "Current at the vehicle u_c, v_c [m/s] (body frame)", "details",
+          "current", "ocean current (not the paper)"),
+    Panel("current/force", "Current's equivalent disturbance tau_c [N, N m]", "details",
+          "current", "ocean current (not the paper)"),
+    Panel("current/crab", "Crab angle psi - chi [rad]", "details", "current",
+          "ocean current (not the paper)"),
+)  # fmt: skip
+
 
 @dataclass(frozen=True)
 class Schema:
@@ -135,6 +161,9 @@ class Schema:
 
     signals: tuple[Signal, ...]
     panels: tuple[Panel, ...] = LOOP_PANELS
+    environment: int = 0
+    """How many of the last :attr:`signals` describe the environment (the ocean current's
+    :data:`CURRENT_SIGNALS`), after the controller's."""
 
     @classmethod
     def of(cls, controller_signals: Sequence[Signal] = (), controller_panels: Iterable[Panel] = ()):
@@ -169,7 +198,22 @@ class Schema:
     @property
     def extra(self) -> tuple[Signal, ...]:
         """The signals beyond the loop's (the controller's)."""
-        return self.signals[len(LOOP_SIGNALS) :]
+        return self.signals[len(LOOP_SIGNALS) : len(self.signals) - self.environment]
+
+    @property
+    def environment_signals(self) -> tuple[Signal, ...]:
+        """The environment's signals (the ocean current's), logged after the controller's."""
+        return self.signals[len(self.signals) - self.environment :] if self.environment else ()
+
+    def with_current(self) -> Schema:
+        """This schema with the ocean current's signals appended (a run with a [current])."""
+        if self.environment:
+            return self
+        panels = {p.key: p for p in self.panels}
+        for p in CURRENT_PANELS:
+            panels[p.key] = p
+        return Schema((*self.signals, *CURRENT_SIGNALS), tuple(panels.values()),
+                      len(CURRENT_SIGNALS))  # fmt: skip
 
 
 def wrap_angle(a: float) -> float:

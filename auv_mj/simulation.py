@@ -38,7 +38,9 @@ import numpy as np
 from auv_mj import controllers
 from auv_mj.callbacks import CallbackError
 from auv_mj.controllers.base import LogContext
+from auv_mj.currents import body_current
 from auv_mj.disturbances import Disturbance
+from auv_mj.dynamics import current_force
 from auv_mj.outputs import MetricsAccumulator
 from auv_mj.plant import Plant
 from auv_mj.scenario import Scenario
@@ -54,13 +56,18 @@ POLL_STEPS = 100  # stop() is polled at least every this many steps (about 5 ms 
 Block = Mapping[str, np.ndarray]
 
 
-def schema_for(kind: str) -> Schema:
-    """The signals a run with controller ``kind`` logs: the loop's, then the controller's."""
+def schema_for(kind: str | Scenario) -> Schema:
+    """The signals a run logs: the loop's, then the controller's (of the controller ``kind``,
+    or of a scenario's), then, for a scenario with an ocean current, the current's
+    (:data:`auv_mj.signals.CURRENT_SIGNALS`; a run without one keeps its columns)."""
+    if isinstance(kind, Scenario):
+        schema = controllers.get(kind.kind).schema()
+        return schema.with_current() if kind.has_current else schema
     return controllers.get(kind).schema()
 
 
-def columns_for(kind: str) -> tuple[str, ...]:
-    """The logged columns (CSV header) of a run with controller ``kind``."""
+def columns_for(kind: str | Scenario) -> tuple[str, ...]:
+    """The logged columns (CSV header) of a run with controller ``kind`` (or of a scenario)."""
     return schema_for(kind).names
 
 
@@ -150,6 +157,8 @@ def run(
     vehicle = plant.params
     disturbance = Disturbance(scenario.disturbance, vehicle, scenario.t_end)
     plant.set_disturbance(disturbance)
+    field = scenario.current_field()  # an ocean current (not the paper), or None
+    plant.set_current_field(field)
     init = scenario.table["initial"]
     plant.reset(init["pose"], init["velocity"])
     trajectory = get_trajectory(scenario.table["trajectory"])
@@ -161,7 +170,7 @@ def run(
     limits = scenario.input_limits
     u_max, r_max = scenario.tau_max
 
-    names = schema_for(scenario.kind).names
+    names = schema_for(scenario).names
     width = len(names)
     summary = MetricsAccumulator(controller.estimates)
     if keep_columns is None:
@@ -229,7 +238,8 @@ def run(
     k = 0
     t = 0.0
     compiled = None
-    if scenario.engine == "native" and plant.hydro_engine == "native":
+    # the compiled loop does not model currents: a run with one takes the Python loop
+    if scenario.engine == "native" and plant.hydro_engine == "native" and field is None:
         from auv_mj.native import loop as native_loop
 
         if native_loop.missing(controller, trajectory, disturbance, plant) is None:
@@ -292,6 +302,8 @@ def run(
                             break
                         ref = trajectory.sample(t)
                         disturbance.hold(t)
+                        if field is not None:
+                            field.hold(t)
                         command, cstate, info = step_controller(meas, ref, cstate, params, dt)
                         tau_u, tau_r = command
                         if limits is not None:
@@ -323,8 +335,20 @@ def run(
                                 math.hypot(x_r - ref.x, y_r - ref.y),
                                 wrap_angle(psi - psi_d), d1, d2, d3,
                             ]  # fmt: skip
-                            ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
-                            row += log_controller(info, params, ctx)
+                            if field is None:
+                                ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
+                                row += log_controller(info, params, ctx)
+                            else:  # the current acts as the body-frame force tau_c on top
+                                xd, yd = c * u - s * v, s * u + c * v
+                                uc, vc, ucd, vcd = body_current(
+                                    field.sample(t, x, y), c, s, xd, yd, r
+                                )
+                                c1, c2, c3 = current_force(u, v, r, uc, vc, ucd, vcd, vehicle)
+                                total = (d1 + c1, d2 + c2, d3 + c3)  # what the DO must estimate
+                                ctx = LogContext(t, meas, ref, total, vehicle)
+                                row += log_controller(info, params, ctx)
+                                crab = -math.atan2(v, u)  # psi - chi
+                                row += [uc, vc, c1, c2, c3, crab]
                             buf[rows] = row
                             rows += 1
                             if rows == BLOCK_ROWS:
@@ -396,8 +420,9 @@ def _runaway_message(t: float, tau_u: float, tau_r: float) -> str:
 
 def hydro_engine(scenario: Scenario) -> str:
     """The hydrodynamics handler a run of ``scenario`` gets: ``native`` when it asks for the
-    native engine and compiled code can run here (:func:`auv_mj.native.problem`)."""
-    if scenario.engine != "native":
+    native engine, has no ocean current (the compiled handler has no current fields) and
+    compiled code can run here (:func:`auv_mj.native.problem`)."""
+    if scenario.engine != "native" or scenario.has_current:
         return "python"
     from auv_mj import native
 
@@ -407,8 +432,9 @@ def hydro_engine(scenario: Scenario) -> str:
 def loop_engine(scenario: Scenario) -> str:
     """The loop a run of ``scenario`` takes: ``native`` when it asks for the native engine,
     compiled code can run here and every component has a compiled form (the controller,
-    the trajectory, eq. (40), a planar vehicle), else ``python``. Such runs hold the GIL
-    only while they set up and summarise, so a sweep runs them on threads."""
+    the trajectory, eq. (40), a planar vehicle) and there is no ocean current (the compiled
+    loop does not model currents yet), else ``python``. Such runs hold the GIL only while
+    they set up and summarise, so a sweep runs them on threads."""
     if hydro_engine(scenario) != "native":
         return "python"
     from auv_mj.native import loop as native_loop

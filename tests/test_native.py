@@ -293,7 +293,10 @@ def test_a_short_run_is_identical_on_both_engines(name):
 @pytest.mark.parametrize("name", builtin_names())
 def test_every_builtin_scenario_is_identical_on_both_engines(name):
     python, compiled = _both(name)
-    assert compiled.engine == ("native", "native")
+    # the compiled loop has no currents yet: those scenarios take the Python loop
+    expected = simulation.loop_engine(builtin(name))
+    assert expected == ("python" if builtin(name).has_current else "native")
+    assert compiled.engine[0] == expected
     _assert_same(python, compiled)
 
 

@@ -15,7 +15,12 @@ runner records, described by the run's signal schema (:mod:`auv_mj.signals`):
     run, as in the paper's Figures 6 and 10, also for the unsaturated SMC), ``l`` [m] when the
     controller steers the reference point of eq. (6) onto the path (its path and eta_e2 are
     drawn, and eta_e1 settles near l, see Figure 4a, so l is drawn as a faint line), and
-    ``schema`` (an :class:`auv_mj.signals.Schema`; default: the loop's signals only).
+    ``schema`` (an :class:`auv_mj.signals.Schema`; default: the loop's signals only), and for
+    a run in an ocean current (not the paper) ``current``: a mapping with ``label`` (str),
+    ``spatial`` (bool) and ``velocity`` (a function (t, x array, y array) -> (V_x, V_y)
+    arrays, m/s, earth frame), drawn in the trajectory figures as arrows (a uniform current,
+    at points along the path, from the logged u_c, v_c where present) or as a field (a spatial
+    one, on a grid over the plot).
 
 Figures
 -------
@@ -153,7 +158,7 @@ def _controller_figures(info: Mapping[str, object]) -> dict[str, list[tuple[Pane
     (one subplot each)."""
     schema = _schema(info)
     out: dict[str, list[tuple[Panel, list[Signal]]]] = {}
-    for sig in schema.extra:
+    for sig in (*schema.extra, *schema.environment_signals):
         panel = schema.panel(sig.panel)
         if panel is not None and panel.figure:
             subplots = out.setdefault(panel.figure, [])
@@ -281,6 +286,76 @@ def _ylim_around(
     ax.set_ylim(lo - pad, hi + pad)
 
 
+CURRENT_COLOR = "tab:cyan"
+CURRENT_ARROWS = 14  # arrows along the path (uniform current) or per side (a field)
+
+
+def _current(info: Mapping[str, object]) -> Mapping[str, object] | None:
+    cur = info.get("current")
+    if isinstance(cur, Mapping) and callable(cur.get("velocity")):
+        return cur
+    return None
+
+
+def _box(series: Sequence[Mapping[str, np.ndarray]]) -> tuple[float, float, float, float] | None:
+    """(x0, x1, y0, y1) of every finite path point of the series."""
+    xs, ys = [], []
+    for s in series:
+        for kx, ky in (("x", "y"), ("x_d", "y_d")):
+            if kx in s and ky in s:
+                ok = np.isfinite(s[kx]) & np.isfinite(s[ky])
+                xs.append(s[kx][ok])
+                ys.append(s[ky][ok])
+    if not xs or not sum(a.size for a in xs):
+        return None
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    return float(x.min()), float(x.max()), float(y.min()), float(y.max())
+
+
+def _current_arrows(ax: Axes, s: Mapping[str, np.ndarray], info: Mapping[str, object],
+                    box_of: Sequence[Mapping[str, np.ndarray]] | None = None) -> None:  # fmt: skip
+    """The ocean current of ``info`` over the trajectory plot: a field on a grid for a spatial
+    current, else arrows at points along the actual path (the water's velocity there and
+    then), scaled so the fastest arrow is 1/10 of the plot; a key gives the scale."""
+    cur = _current(info)
+    box = _box(box_of or [s])
+    if cur is None or box is None:
+        return
+    x0, x1, y0, y1 = box
+    extent = max(x1 - x0, y1 - y0, 1.0)
+    t = s["t"]
+    if cur.get("spatial"):
+        pad = 0.05 * extent
+        gx = np.linspace(x0 - pad, x1 + pad, CURRENT_ARROWS + 4)
+        gy = np.linspace(y0 - pad, y1 + pad, max(4, round(CURRENT_ARROWS * (y1 - y0) / extent) + 4))
+        px, py = np.meshgrid(gx, gy)
+        vx, vy = cur["velocity"](float(t[0]) if t.size else 0.0, px, py)
+    elif _has(s, "x", "y"):
+        idx = np.unique(np.linspace(0, t.size - 1, CURRENT_ARROWS).round().astype(int))
+        px, py = s["x"][idx], s["y"][idx]
+        if _has(s, "u_c", "v_c", "psi"):  # the logged body-frame current, back to earth
+            c, sn = np.cos(s["psi"][idx]), np.sin(s["psi"][idx])
+            uc, vc = s["u_c"][idx], s["v_c"][idx]
+            vx, vy = c * uc - sn * vc, sn * uc + c * vc
+        else:
+            vx, vy = (np.asarray(a, float) for a in cur["velocity"](float(t[0]), px, py))
+            if vx.shape != px.shape:  # a field evaluated at one time: resample per arrow
+                vx, vy = np.broadcast_to(vx, px.shape), np.broadcast_to(vy, px.shape)
+    else:
+        return
+    vx, vy = np.asarray(vx, float), np.asarray(vy, float)
+    speed = np.hypot(vx, vy)
+    top = float(np.nanmax(speed)) if np.isfinite(speed).any() else 0.0
+    if top <= 0.0:
+        return
+    scale = top / (0.1 * extent)  # data units of velocity per metre of plot
+    q = ax.quiver(px, py, vx, vy, angles="xy", scale_units="xy", scale=scale,
+                  color=CURRENT_COLOR, alpha=0.8, width=0.004, zorder=1.5)  # fmt: skip
+    ax.quiverkey(q, 0.95, 0.04, top, f"current {top:.2g} m/s", labelpos="W",
+                 coordinates="axes", fontproperties={"size": "small"})  # fmt: skip
+    ax.plot([], [], color=CURRENT_COLOR, label=f"current: {cur.get('label', '')}")
+
+
 def _equal_axes(ax: Axes) -> None:
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
@@ -350,6 +425,7 @@ def run_figures(
                     label="desired start",
                     zorder=4,
                 )
+            _current_arrows(ax, s, info)
             ax.set_title(f"{label}: trajectory")
             _equal_axes(ax)
             _save(fig, outdir / "trajectory.png", written)
@@ -537,6 +613,9 @@ def compare_figures(
                 zorder=4,
                 label="start" if k == 0 else None,
             )
+        with_current = [(s, info) for s, info, _ in data if _current(info) is not None]
+        if with_current:  # the first run's current (one set of arrows per figure)
+            _current_arrows(ax, *with_current[0], box_of=[s for s, _, _ in data])
         ax.set_title("Trajectories: " + " vs ".join(_label(info) for _, info, _ in data))
         _equal_axes(ax)
         _save(fig, outdir / "compare_trajectory.png", written)
@@ -604,8 +683,9 @@ def compare_figures(
     titles: dict[str, str] = {}
     for s, info, _ in data:
         schema = _schema(info)
+        own = (*schema.extra, *schema.environment_signals)
         for p in schema.panels:
-            if p.figure and any(g.panel == p.key and _has(s, g.name) for g in schema.extra):
+            if p.figure and any(g.panel == p.key and _has(s, g.name) for g in own):
                 keys = figures.setdefault(p.figure, [])
                 if p.key not in keys:
                     keys.append(p.key)
@@ -617,7 +697,8 @@ def compare_figures(
                 for i, (s, info, c) in enumerate(data):
                     schema = _schema(info)
                     panel = schema.panel(key)
-                    sigs = [g for g in schema.extra if g.panel == key and _has(s, g.name)]
+                    own = (*schema.extra, *schema.environment_signals)
+                    sigs = [g for g in own if g.panel == key and _has(s, g.name)]
                     if panel is None or not sigs:
                         continue
                     title = panel.title

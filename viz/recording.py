@@ -25,6 +25,11 @@ data on the ``sim_time`` timeline (a duration, s):
   (-inf, cursor] shows every strip up to the time cursor, while transforms stay latest-at
   (rerun-io/rerun#723), so the hull sits at the cursor's pose.
 - ``world/desired_path``: the whole desired path as one static strip, logged by ``finish``.
+- With an ocean current (not the paper; the run logs ``u_c``, ``v_c``):
+  ``world/auv/current``, an arrow at the vehicle along the water's velocity at every sample
+  (body frame, under the hull's transform; :data:`CURRENT_ARROW_SECONDS` m per m/s), and for
+  a spatial current (``info["current"]["spatial"]``) ``world/current_field``, static arrows
+  on a grid over the run's paths, logged by ``finish``.
 - ``plots/...``: one ``Scalars`` entity per sample key (styled by a static ``SeriesLines``):
   ``errors/position`` (eta_e1, eta_e2, and l for CT), ``errors/heading`` (psi_e),
   ``inputs/surge`` and ``inputs/yaw`` (tau_u, tau_r with the constant series +-tau_max),
@@ -94,6 +99,9 @@ _HULL_YELLOW = (240, 200, 40)  # the REMUS 100's hull colour, for a single run
 _PATH_RADIUS = 0.06  # m, line radius of the growing paths
 _DESIRED_PATH_RADIUS = 0.03  # m, the static whole desired path
 _REFERENCE_LIFT = 0.05  # m, height of the reference-point path above the plane
+CURRENT_ARROW_SECONDS = 10.0  # arrow length per current speed (m per m/s): 0.2 m/s -> 2 m
+CURRENT_GRID = 16  # arrows per side of a current field
+_CURRENT_COLOR = (23, 190, 207)  # tab:cyan, as in the figures
 
 
 @dataclass(frozen=True)
@@ -435,6 +443,10 @@ class RunRecorder:
         schema = self._info.pop("schema", None)
         self._schema: Schema = schema if isinstance(schema, Schema) else Schema.of()
         self._signals = _signal_table(self._schema)
+        current = self._info.pop("current", None)
+        self._current = current if isinstance(current, Mapping) else None
+        if self._current is not None:
+            self._info["current"] = str(self._current.get("label", "on"))
         hull = self._info.pop("hull_mesh", ASSET_PATH)
         self._hull = None if hull is None else Path(str(hull))
         self._label = str(self._info.get("label", vehicle))
@@ -525,6 +537,12 @@ class RunRecorder:
         if self._hull is not None:  # a vehicle without a mesh is shown by its marker alone
             rec.log(self._path("world/auv/hull"), _hull_mesh(self._hull, hull_color), static=True)
         # the 1.3 m hull is sub-pixel on a 300 m path: a marker of fixed screen size shows it
+        if self._current is not None:
+            rec.log(
+                self._path("world/auv/current"),
+                rr.Arrows3D.from_fields(colors=[_CURRENT_COLOR], radii=[0.06]),
+                static=True,
+            )
         rec.log(
             self._path("world/auv/marker"),
             rr.Points3D([[0.0, 0.0, 0.0]], radii=rr.Radius.ui_points(7.0), colors=[hull_color]),
@@ -600,6 +618,14 @@ class RunRecorder:
             rec.send_columns(entity, indexes=ends, columns=rr.Scalars.columns(scalars=[value] * 2))
         if "x" in cols and "y" in cols:
             self._log_pose(times, cols)
+        if "u_c" in cols and "v_c" in cols:  # the water's velocity at the vehicle, body frame
+            k = CURRENT_ARROW_SECONDS
+            vectors = np.column_stack([k * cols["u_c"], k * cols["v_c"], np.zeros(n)])
+            self._rec.send_columns(
+                self._path("world/auv/current"),
+                indexes=times,
+                columns=rr.Arrows3D.columns(vectors=vectors),
+            )
         for name, kx, ky, _, _ in _PATHS:
             if kx in cols and ky in cols:
                 self._log_path(name, t, cols[kx], cols[ky])
@@ -663,6 +689,7 @@ class RunRecorder:
             return
         self._finished = True
         rec = self._rec
+        self._log_current_field()
         if self._desired:
             path = np.vstack(self._desired)
             strip = np.column_stack([path, np.zeros(path.shape[0])])
@@ -695,6 +722,33 @@ class RunRecorder:
             rec.disconnect()  # closes the file and writes its footer
         else:
             self._flush()
+
+    def _log_current_field(self) -> None:
+        """A spatial current's arrows on a grid over the paths (static)."""
+        cur, box = self._current, self._bounds.box()
+        if (
+            cur is None
+            or not cur.get("spatial")
+            or box is None
+            or not callable(cur.get("velocity"))
+        ):
+            return
+        (x0, y0), (x1, y1) = box
+        pad = 0.05 * max(x1 - x0, y1 - y0, 1.0)
+        px, py = np.meshgrid(
+            np.linspace(x0 - pad, x1 + pad, CURRENT_GRID),
+            np.linspace(y0 - pad, y1 + pad, CURRENT_GRID),
+        )
+        vx, vy = (np.asarray(a, float).ravel() for a in cur["velocity"](0.0, px, py))
+        k = CURRENT_ARROW_SECONDS
+        origins = np.column_stack([px.ravel(), py.ravel(), np.zeros(px.size)])
+        vectors = np.column_stack([k * vx, k * vy, np.zeros(px.size)])
+        color = _CURRENT_COLOR if self._color is None else _shade(self._color, 1)
+        self._rec.log(
+            self._path("world/current_field"),
+            rr.Arrows3D(origins=origins, vectors=vectors, colors=[color], radii=[0.05]),
+            static=True,
+        )
 
     def bounds(self) -> np.ndarray | None:
         """[[x_min, y_min], [x_max, y_max]] of the paths logged so far (m), or None."""
