@@ -19,6 +19,26 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]  # the repository's root
 
+FREE_HULL = """
+<mujoco>
+  <compiler angle="radian"/>
+  <option timestep="0.01" integrator="RK4" gravity="0 0 0"><flag contact="disable"/></option>
+  <worldbody>
+    <body name="hull" pos="{x} {y} 0" euler="0 0 {psi}">
+      <freejoint/>
+      <inertial pos="0 0 0" mass="30.58" diaginertia="0.177 3.45 3.45"/>
+      <site name="thrust"/>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="surge" site="thrust" gear="1 0 0 0 0 0"/>
+    <motor name="yaw" site="thrust" gear="0 0 0 0 0 1"/>
+  </actuator>
+</mujoco>
+"""
+"""The REMUS 100's rigid body on a free joint at (x, y, psi), no hydrodynamics: the plant
+tests' general (6-DOF) path, `.format(x=..., y=..., psi=...)`."""
+
 
 # ----------------------------------------------------------------------------- scenarios
 

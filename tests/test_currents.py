@@ -15,6 +15,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from helpers import FREE_HULL
 
 from auv_mj import currents, simulation
 from auv_mj.currents import ConstantCurrent, GaussMarkovCurrent, GridCurrent, ShearCurrent
@@ -198,28 +199,9 @@ def test_planar_and_general_handlers_agree_with_currents_on(tmp_path):
         np.testing.assert_allclose(out[0], out[1], rtol=1e-10, atol=1e-10)
 
 
-FREE_HULL = """
-<mujoco>
-  <compiler angle="radian"/>
-  <option timestep="0.01" integrator="RK4" gravity="0 0 0"><flag contact="disable"/></option>
-  <worldbody>
-    <body name="hull" pos="0 -2 0" euler="0 0 0.3">
-      <freejoint/>
-      <inertial pos="0 0 0" mass="30.58" diaginertia="0.177 3.45 3.45"/>
-      <site name="thrust"/>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="surge" site="thrust" gear="1 0 0 0 0 0"/>
-    <motor name="yaw" site="thrust" gear="0 0 0 0 0 1"/>
-  </actuator>
-</mujoco>
-"""
-
-
 def test_a_free_joint_hull_in_a_shear_current_follows_the_planar_model(tmp_path):
     path = tmp_path / "free.xml"
-    path.write_text(FREE_HULL)
+    path.write_text(FREE_HULL.format(x=0, y=-2, psi=0.3))
     plant = Plant.load(path=path)
     assert not plant.hydro.planar
     field = shear_field()

@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from helpers import FREE_HULL
 
 from auv_mj import callbacks
 from auv_mj.dynamics import kinetic_energy
@@ -327,25 +328,6 @@ def test_planar_and_general_formulations_agree():
             handler(plant.model, plant.data)
             out.append(plant.data.qfrc_passive.copy())
         np.testing.assert_allclose(out[0], out[1], rtol=1e-10, atol=1e-10)
-
-
-FREE_HULL = """
-<mujoco>
-  <compiler angle="radian"/>
-  <option timestep="0.01" integrator="RK4" gravity="0 0 0"><flag contact="disable"/></option>
-  <worldbody>
-    <body name="hull" pos="{x} {y} 0" euler="0 0 {psi}">
-      <freejoint/>
-      <inertial pos="0 0 0" mass="30.58" diaginertia="0.177 3.45 3.45"/>
-      <site name="thrust"/>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="surge" site="thrust" gear="1 0 0 0 0 0"/>
-    <motor name="yaw" site="thrust" gear="0 0 0 0 0 1"/>
-  </actuator>
-</mujoco>
-"""
 
 
 def test_free_joint_hull_uses_the_general_path_and_matches_the_planar_model(tmp_path):
