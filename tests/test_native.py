@@ -13,6 +13,7 @@ that breaks the order of an operation fails them.
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 import threading
@@ -398,3 +399,27 @@ def test_engine_is_validated_and_native_can_be_switched_off():
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     )
     assert out.stdout.strip() == "('python', 'python')"
+
+
+@pytest.mark.slow
+def test_processes_starting_together_on_an_empty_cache_all_run(tmp_path):
+    """A sweep's worker processes on a fresh installation compile at the same moment: numba's
+    cache is not safe for concurrent writers (numba #4807), so auv_mj.native serialises the
+    compile with a lock file; every process must finish with the same numbers."""
+    code = (
+        "from auv_mj import scenario, simulation;"
+        "r = simulation.run(scenario.load('case2', [('t_end', 2.0)]));"
+        "assert r.engine == ('native', 'native'), r.engine;"
+        "print(repr(float(r.columns['x'][-1])), r.total_variation)"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(3)
+    ]  # fmt: skip
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0, 0], [err[-500:] for _, err in outs]
+    assert len({out for out, _ in outs}) == 1

@@ -17,9 +17,13 @@ the fields still works, and one that the probe cannot read makes :func:`problem`
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
+import hashlib
 import os
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import mujoco
@@ -100,6 +104,31 @@ def offsets() -> dict[str, int]:
             )
         found[name] = hits.pop()
     return found
+
+
+@contextlib.contextmanager
+def compile_lock() -> Iterator[None]:
+    """Hold an exclusive inter-process lock while numba compiles or loads its on-disk cache.
+
+    numba's cache is not safe when several processes write it at once (numba issues #4807,
+    #10128: a process may load another's half-written entry and crash), which is exactly what
+    the first run after installing does in a sweep on processes or a Dask cluster. One process
+    compiles and writes; the others wait, then load the finished entries. A lock file per user
+    and installation in the temporary folder; where ``fcntl`` does not exist (Windows) there is
+    no lock."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on the platforms CI runs
+        yield
+        return
+    here = str(Path(__file__).resolve().parent).encode()
+    name = f"auv_mj_native_{os.getuid()}_{hashlib.sha256(here).hexdigest()[:12]}.lock"
+    with open(Path(tempfile.gettempdir()) / name, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def exact_address(address: int) -> float:

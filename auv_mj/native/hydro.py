@@ -127,12 +127,17 @@ def context_address(m, d):
     return address
 
 
-@cfunc(types.void(types.voidptr, types.voidptr), nogil=True, cache=True, error_model="numpy")
-def callback(m, d):
+def _callback(m, d):
     """MuJoCo's ``mjcb_control``: the planar hydrodynamics of a tagged simulation."""
     address = context_address(m, d)
     if address != 0:
         planar(m, d, doubles(address, SIZE))
+
+
+with ffi.compile_lock():  # the cfunc compiles (or loads from the cache) everything it calls
+    callback = cfunc(
+        types.void(types.voidptr, types.voidptr), nogil=True, cache=True, error_model="numpy"
+    )(_callback)
 
 
 CALLBACK = ctypes.cast(callback.address, ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p))

@@ -25,7 +25,7 @@ import numpy as np
 from numba import types
 
 from auv_mj.disturbances import Disturbance
-from auv_mj.native import hydro, kernels
+from auv_mj.native import ffi, hydro, kernels
 from auv_mj.native.compile import (
     BAD_QACC_OFFSET,
     BAD_QPOS_OFFSET,
@@ -240,6 +240,12 @@ class Compiled:
         else:
             k_next = k
         return_at = -(-k_next // poll_every) * poll_every if polled else self._n
+        if not advance.signatures:  # the first call compiles or loads: one process at a time
+            with ffi.compile_lock():
+                return self._advance(step_first, k, buf, rows, return_at)
+        return self._advance(step_first, k, buf, rows, return_at)
+
+    def _advance(self, step_first: bool, k: int, buf, rows: int, return_at: int):
         return advance(
             self._m, self._d, step_first, k, self._n, return_at, self._dt, self._log_every,
             self._qpos, self._qvel, self._ctrl, self._warned, self._ctx, self._noise, self._ts,
