@@ -1,0 +1,53 @@
+"""Gymnasium environments of auv-mj (optional extra ``[gym]``: ``pip install auv-mj[gym]``).
+
+Importing this package registers ``auv_mj/Tracking-v0`` (:class:`TrackingEnv`) with
+Gymnasium, so ``gymnasium.make("auv_mj/Tracking-v0", scenario="case1")`` works after
+``import auv_mj.envs``, and ``gymnasium.make("auv_mj.envs:auv_mj/Tracking-v0")`` imports it by
+itself (Gymnasium 1.x loads no plugin entry points). ``docs/envs.md`` documents the
+observation, action, reward, options and rendering.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ModuleNotFoundError as exc:  # pragma: no cover - the extra is missing
+    raise ModuleNotFoundError(
+        "auv_mj.envs needs Gymnasium: pip install 'auv-mj[gym]' (or gymnasium>=1.4)"
+    ) from exc
+
+from auv_mj.envs.policy import ControllerPolicy
+from auv_mj.envs.tracking import (
+    DEFAULT_PREVIEW,
+    DEFAULT_RANDOM_START,
+    OBS_NAMES,
+    OPTION_KEYS,
+    RENDER_HELP,
+    RewardWeights,
+    TrackingEnv,
+)
+
+TRACKING_ID = "auv_mj/Tracking-v0"
+"""The planar trajectory-tracking env (the REMUS 100, exact added mass, eq. (40))."""
+
+
+def register() -> None:
+    """Register :data:`TRACKING_ID` with Gymnasium (done on import; idempotent)."""
+    if TRACKING_ID not in gymnasium.registry:
+        gymnasium.register(id=TRACKING_ID, entry_point="auv_mj.envs.tracking:TrackingEnv")
+
+
+register()
+
+__all__ = [
+    "DEFAULT_PREVIEW",
+    "DEFAULT_RANDOM_START",
+    "OBS_NAMES",
+    "OPTION_KEYS",
+    "RENDER_HELP",
+    "TRACKING_ID",
+    "ControllerPolicy",
+    "RewardWeights",
+    "TrackingEnv",
+    "register",
+]

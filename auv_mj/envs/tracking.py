@@ -1,0 +1,766 @@
+"""``auv_mj/Tracking-v0``: planar trajectory tracking with the MuJoCo plant as a Gymnasium env.
+
+One env step is one control period: the action is held (zero-order hold, as
+:func:`auv_mj.simulation.run` holds a controller's command) over ``action_repeat`` physics
+steps of the scenario's ``simulation.timestep`` (default 1: one env step = one controller step
+of the closed loop, 5 ms for the built-in cases). The plant, its exact added mass, the
+disturbance of eq. (40) and the trajectory are the closed loop's own (``auv_mj.plant``,
+``auv_mj.disturbances``, ``auv_mj.trajectories``); the order of operations in a step is that
+of :func:`auv_mj.simulation.run`, so a registered controller driving the env as a policy
+(:class:`auv_mj.envs.ControllerPolicy`) flies the same run (``docs/envs.md``).
+
+Observation (``float32`` Box, unbounded), at time t after the step, with (x, y, psi, u, v, r)
+the plant state and eta_d(t) = (x_d, y_d) the desired trajectory, R(psi)^T the rotation from
+the earth into the body frame, psi_e = psi - psi_d (psi_d = atan2(y_d', x_d')):
+
+====  =====================  ====================================================  ======
+idx   name                   meaning                                               unit
+====  =====================  ====================================================  ======
+0, 1  ex_b, ey_b             R^T (eta_d - eta): the desired point in the body       m
+                             frame (ahead, to port)
+2, 3  sin_psi_e, cos_psi_e   heading error psi - psi_d                              -
+4, 5  eu, ev                 R^T eta_d' - (u, v): velocity error, body frame        m/s
+6     er                     r_d - r, r_d = d psi_d / dt                            rad/s
+7-9   u, v, r                body velocities                                        m/s, rad/s
+10..  px_b(h), py_b(h)       R^T (eta_d(t + h) - eta(t)) for each preview time h    m
+                             (default h = 2, 5, 10 s): where the path is going
+====  =====================  ====================================================  ======
+
+Action: ``Box(-1, 1, (2,), float32)``, (tau_u / tau_u_max, tau_r / tau_r_max) with the
+scenario's ``actuators`` limits; clipped to [-1, 1] before it is applied (so the actuators
+never exceed their limits, whatever ``actuators.clamp`` says).
+
+Reward per env step, at the state after it: ``exp(-eta_e1 / error_scale) - heading (1 -
+cos psi_e) / 2 - effort (a_u^2 + a_r^2) / 2`` with eta_e1 = |eta - eta_d| (m) and a the
+clipped action; defaults (:class:`RewardWeights`) error_scale = 1 m, heading = 0, effort =
+0.1, so a step is worth at most 1 and tracking to 0.1 m earns 0.9 a step.
+
+``terminated`` when the run diverges, as the closed loop defines it (|u| + |v| + |r| >= 50 or
+non-finite, or MuJoCo reset an unstable state; ``info["status"] = "diverged"``) or when the
+tracking is lost (eta_e1 > ``max_error``, default 50 m: Case 1 starts 22 m off; ``"lost"``);
+``truncated`` when t reaches the scenario's ``t_end`` (``"ok"``).
+
+``info`` at every step: ``t`` (s), ``state`` (x, y, psi, u, v, r: the fields of
+:class:`auv_mj.plant.PlantState`), ``reference`` (the desired trajectory at t: the fields of
+:class:`auv_mj.trajectories.Reference`, plain tuples both), ``tau`` (the applied (tau_u,
+tau_r)) and
+``status`` ("running", then how the episode ended); with ``metrics=True`` the last step's
+info also holds ``metrics``, the closed loop's tracking metrics of the episode
+(:func:`auv_mj.outputs.metrics`, without the controller's own estimation metrics).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from auv_mj import callbacks, outputs
+from auv_mj.disturbances import Disturbance
+from auv_mj.plant import Plant
+from auv_mj.scenario import Scenario, ScenarioError, load_table, resolve, source_dir
+from auv_mj.signals import LOOP_SIGNALS, Schema, wrap_angle
+from auv_mj.simulation import BLOCK_ROWS, SPEED_LIMIT, RunResult, hydro_engine
+from auv_mj.textio import suggest
+from auv_mj.trajectories import Reference, get_trajectory
+
+DEFAULT_PREVIEW = (2.0, 5.0, 10.0)
+"""Preview times h (s) of the observation: eta_d(t + h) relative to the vehicle."""
+
+OBS_NAMES = (
+    "ex_b", "ey_b", "sin_psi_e", "cos_psi_e", "eu", "ev", "er", "u", "v", "r",
+)  # fmt: skip
+"""The observation's first entries, before the preview pairs (module docstring)."""
+
+DEFAULT_RANDOM_START = {"position": 1.0, "heading": 0.3, "surge": 0.1}
+"""``random_start=True``: uniform offsets of the initial pose and surge speed, +- these
+(m on x and y, rad, m/s), drawn from the env's ``np_random``."""
+
+DISTURBANCE_PRESETS = ("scenario", "none", "no_noise")
+"""``disturbance=`` names: the scenario's eq. (40) (default), none at all, eq. (40) without
+its white noise."""
+
+OPTION_KEYS = (
+    "scenario", "overrides", "trajectory", "disturbance", "vehicle", "current", "t_end",
+    "noise_seed", "random_start", "record",
+)  # fmt: skip
+"""What ``reset(options=...)`` may give; each key given replaces the constructor's value of
+the same name for that episode only."""
+
+RENDER_HELP = (
+    "render_mode='rgb_array' draws through mujoco.Renderer, which needs an offscreen OpenGL "
+    "context; set MUJOCO_GL=egl (a GPU driver or Mesa's EGL) or MUJOCO_GL=osmesa (software "
+    "rendering, needs libOSMesa) in the environment before Python imports mujoco"
+)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """r = exp(-eta_e1 / error_scale) - heading (1 - cos psi_e) / 2 - effort |a|^2 / 2."""
+
+    error_scale: float = 1.0  # m
+    heading: float = 0.0
+    effort: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.error_scale) and self.error_scale > 0):
+            raise ValueError(f"reward error_scale must be > 0 m, got {self.error_scale!r}")
+        for name in ("heading", "effort"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"reward weight {name} must be >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class _Config:
+    """One episode's configuration: the resolved scenario and what lies beside it."""
+
+    scenario: Scenario
+    current: tuple[float, float, float] | None
+    noise_seed: int | str | None
+    random_start: dict[str, float] | None
+    record: str | None
+
+
+def _as_pairs(overrides: Any) -> list[tuple[str, Any]]:
+    if overrides is None:
+        return []
+    if isinstance(overrides, Mapping):
+        return list(overrides.items())
+    return [tuple(pair) for pair in overrides]
+
+
+def _disturbance_overrides(disturbance: Any) -> list[tuple[str, Any]]:
+    if disturbance is None or disturbance == "scenario":
+        return []
+    if disturbance == "none":
+        zero = [0.0, 0.0, 0.0]
+        return [
+            ("disturbance.uncertainty", zero),
+            ("disturbance.constant", zero),
+            ("disturbance.amplitude", zero),
+            ("disturbance.noise", False),
+        ]
+    if disturbance == "no_noise":
+        return [("disturbance.noise", False)]
+    if isinstance(disturbance, Mapping):
+        return [(f"disturbance.{k}", v) for k, v in disturbance.items()]
+    raise ValueError(
+        f"disturbance must be one of {DISTURBANCE_PRESETS} or a table of [disturbance] keys "
+        f"(eq. (40)'s coefficients), got {disturbance!r}"
+    )
+
+
+def _vehicle_overrides(vehicle: Any) -> list[tuple[str, Any]]:
+    if vehicle is None:
+        return []
+    if isinstance(vehicle, str):
+        return [("vehicle.model", vehicle)]
+    if isinstance(vehicle, Mapping):
+        return [(f"vehicle.{k}", v) for k, v in vehicle.items()]
+    raise ValueError(
+        f"vehicle must be a registered model name or a table of [vehicle] keys, got {vehicle!r}"
+    )
+
+
+def _plain(value: Any) -> Any:
+    """Lists for tuples, floats for numpy scalars: what scenario overrides accept."""
+    if isinstance(value, tuple | list | np.ndarray):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def resolve_config(settings: Mapping[str, Any]) -> _Config:
+    """The episode configuration of ``settings`` (the keys of :data:`OPTION_KEYS`)."""
+    source = settings.get("scenario", "case1")
+    overrides = _as_pairs(settings.get("overrides"))
+    if settings.get("trajectory") is not None:
+        overrides.append(("trajectory", settings["trajectory"]))
+    overrides += _disturbance_overrides(settings.get("disturbance"))
+    overrides += _vehicle_overrides(settings.get("vehicle"))
+    if settings.get("t_end") is not None:
+        overrides.append(("t_end", float(settings["t_end"])))
+    overrides = [(k, _plain(v)) for k, v in overrides]
+    if isinstance(source, Scenario):
+        scenario = resolve(source.table, overrides)
+    else:
+        table, _ = load_table(source)
+        scenario = resolve(table, overrides, base_dir=source_dir(source))
+
+    current = settings.get("current")
+    if current is not None:
+        current = tuple(float(c) for c in current)
+        if len(current) != 3 or not all(math.isfinite(c) for c in current):
+            raise ValueError(f"current must be 3 finite numbers (u_c, v_c, r_c), got {current!r}")
+    noise_seed = settings.get("noise_seed")
+    if not (
+        noise_seed is None
+        or noise_seed == "scenario"
+        or (isinstance(noise_seed, int | np.integer) and not isinstance(noise_seed, bool)
+            and noise_seed >= 0)
+    ):  # fmt: skip
+        raise ValueError(
+            f"noise_seed must be None (drawn from the env's np_random), 'scenario' or an "
+            f"integer >= 0, got {noise_seed!r}"
+        )
+    random_start = settings.get("random_start")
+    if random_start is True:
+        random_start = dict(DEFAULT_RANDOM_START)
+    elif random_start is False or random_start is None:
+        random_start = None
+    elif isinstance(random_start, Mapping):
+        unknown = sorted(set(random_start) - set(DEFAULT_RANDOM_START))
+        if unknown:
+            raise ValueError(
+                f"random_start: unknown key {unknown[0]!r}"
+                f"{suggest(unknown[0], DEFAULT_RANDOM_START)}; allowed: "
+                f"{', '.join(DEFAULT_RANDOM_START)}"
+            )
+        random_start = {k: float(random_start.get(k, 0.0)) for k in DEFAULT_RANDOM_START}
+        if not all(math.isfinite(v) and v >= 0 for v in random_start.values()):
+            raise ValueError(f"random_start spreads must be >= 0, got {random_start!r}")
+    else:
+        raise ValueError(
+            f"random_start must be True, False/None or a table with keys "
+            f"{', '.join(DEFAULT_RANDOM_START)}, got {random_start!r}"
+        )
+    record = settings.get("record")
+    return _Config(
+        scenario, current, noise_seed, random_start, None if record is None else str(record)
+    )
+
+
+class TrackingEnv(gym.Env):
+    """Track a scenario's desired trajectory with the REMUS 100 plant (module docstring).
+
+    Keyword arguments (each also a ``reset(options=...)`` key, for one episode):
+
+    - ``scenario``: a built-in name (``case1``, the default), a TOML path or a
+      :class:`auv_mj.scenario.Scenario`; ``overrides``: ``--set``-like ``{dotted key: value}``
+      (or pairs), applied on top (e.g. ``{"initial.pose": [0, -5, 0]}``);
+    - ``trajectory``: a registered trajectory name; ``disturbance``: ``"scenario"``,
+      ``"none"``, ``"no_noise"`` or a table of ``[disturbance]`` keys; ``vehicle``: a
+      registered model name or a table of ``[vehicle]`` keys (coefficients); ``t_end`` (s);
+    - ``current``: the water's velocity in the body frame (u_c, v_c, r_c) (m/s, m/s, rad/s),
+      through :meth:`auv_mj.plant.Plant.set_current`: damping and Munk terms act on the
+      relative velocity, exact for a current constant in the body frame (an earth-fixed
+      current would turn with the vehicle; not modelled here); default still water;
+    - ``noise_seed``: eq. (40)'s white-noise seed: None (default) draws it from the env's
+      ``np_random`` at each reset, ``"scenario"`` takes ``disturbance.seed`` (the paper's
+      runs), an integer fixes it;
+    - ``random_start``: False (default), True (:data:`DEFAULT_RANDOM_START`) or a table
+      ``{"position": m, "heading": rad, "surge": m/s}`` of uniform offsets around the
+      scenario's initial pose and surge speed, drawn from ``np_random``;
+    - ``record``: a ``.rrd`` path: the episode is recorded there (headless,
+      :class:`auv_mj.viz.recording.RunRecorder`); ``{episode}`` in the path is replaced by
+      the episode's number.
+
+    Constructor only: ``action_repeat`` (physics steps per env step, default 1),
+    ``preview`` (preview times, s), ``max_error`` (m), ``reward`` (:class:`RewardWeights`),
+    ``metrics`` (keep the episode's tracking metrics), ``render_mode`` (None or
+    ``"rgb_array"``), ``width``, ``height`` (pixels of a rendered frame).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012
+
+    def __init__(
+        self,
+        scenario: str | Path | Scenario = "case1",
+        overrides: Mapping[str, Any] | Sequence[tuple[str, Any]] | None = None,
+        *,
+        trajectory: str | None = None,
+        disturbance: str | Mapping[str, Any] | None = None,
+        vehicle: str | Mapping[str, Any] | None = None,
+        current: Sequence[float] | None = None,
+        t_end: float | None = None,
+        noise_seed: int | str | None = None,
+        random_start: bool | Mapping[str, float] | None = None,
+        record: str | Path | None = None,
+        action_repeat: int = 1,
+        preview: Sequence[float] = DEFAULT_PREVIEW,
+        max_error: float = 50.0,
+        reward: RewardWeights | None = None,
+        metrics: bool = False,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ):
+        super().__init__()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        if isinstance(action_repeat, bool) or not (
+            isinstance(action_repeat, int) and action_repeat >= 1
+        ):
+            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
+        preview = tuple(float(h) for h in preview)
+        if not all(math.isfinite(h) and h >= 0 for h in preview):
+            raise ValueError(f"preview times must be finite and >= 0 s, got {preview!r}")
+        if not (math.isfinite(max_error) and max_error > 0):
+            raise ValueError(f"max_error must be > 0 m, got {max_error!r}")
+        self._settings: dict[str, Any] = {
+            "scenario": scenario, "overrides": overrides, "trajectory": trajectory,
+            "disturbance": disturbance, "vehicle": vehicle, "current": current,
+            "t_end": t_end, "noise_seed": noise_seed, "random_start": random_start,
+            "record": record,
+        }  # fmt: skip
+        self._base = resolve_config(self._settings)
+        self.config = self._base
+        """The configuration of the current (or next) episode."""
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.action_repeat = action_repeat
+        self.preview = preview
+        self.max_error = float(max_error)
+        self.reward_weights = reward if reward is not None else RewardWeights()
+        w = self.reward_weights
+        self._weights = (1.0 / w.error_scale, 0.5 * w.heading, 0.5 * w.effort)
+        self.keep_metrics = bool(metrics)
+        n_obs = len(OBS_NAMES) + 2 * len(preview)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.metadata = {
+            **type(self).metadata,
+            "render_fps": 1.0 / self.control_period,
+        }
+        self.plant: Plant | None = None
+        self._entered = False  # the plant's callback is registered (an episode runs)
+        self._plant_key: tuple | None = None
+        self._renderer = None
+        self._recorder = None
+        self.episode = -1
+        self.status = "not reset"
+        self._metrics: dict | None = None
+
+    # --- configuration ---------------------------------------------------------------------
+    @property
+    def scenario(self) -> Scenario:
+        """The resolved scenario of the current (or next) episode."""
+        return self.config.scenario
+
+    @property
+    def control_period(self) -> float:
+        """Seconds per env step: ``action_repeat`` x the scenario's ``simulation.timestep``."""
+        return self.action_repeat * self.config.scenario.timestep
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        """The name of each observation entry (module docstring)."""
+        return OBS_NAMES + tuple(f"p{ax}_b({h:g}s)" for h in self.preview for ax in "xy")
+
+    def _episode_config(self, options: Mapping[str, Any] | None) -> _Config:
+        if not options:
+            return self._base
+        unknown = sorted(set(options) - set(OPTION_KEYS))
+        if unknown:
+            raise ValueError(
+                f"unknown reset option {unknown[0]!r}{suggest(unknown[0], OPTION_KEYS)}; "
+                f"allowed: {', '.join(OPTION_KEYS)}"
+            )
+        return resolve_config({**self._settings, **options})
+
+    def _plant_for(self, sc: Scenario) -> Plant:
+        engine = hydro_engine(sc)  # compiled hydrodynamics where the scenario asks and can
+        key = (sc.vehicle_model.name, sc.vehicle, sc.timestep, sc.integrator, sc.input_limits)
+        key += (engine,)
+        if self.plant is None or key != self._plant_key:
+            self._close_renderer()  # a renderer is bound to its model
+            self.plant = Plant.load(
+                sc.vehicle,
+                vehicle=sc.vehicle_model,
+                timestep=sc.timestep,
+                integrator=sc.integrator,
+                input_limits=sc.input_limits,
+                engine=engine,
+            )
+            if len(self.plant.actuators) != 2:
+                raise ValueError(
+                    f"the tracking env drives a vehicle with two inputs (tau_u, tau_r); "
+                    f"{sc.vehicle_model.name} has {len(self.plant.actuators)}"
+                )
+            self._plant_key = key
+        return self.plant
+
+    # --- the Gymnasium API -----------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; ``options`` (keys :data:`OPTION_KEYS`) configure this one only."""
+        super().reset(seed=seed)
+        self._release_callback()
+        self._end_recording("interrupted (reset)")
+        try:
+            config = self._episode_config(options)
+        except ScenarioError as exc:
+            raise ValueError(str(exc)) from None
+        self.config = config
+        sc = config.scenario
+        rng = self.np_random
+        noise_seed = int(rng.integers(2**31)) if config.noise_seed is None else None
+        if config.noise_seed == "scenario":
+            noise_seed = sc.disturbance.seed
+        elif isinstance(config.noise_seed, int | np.integer):
+            noise_seed = int(config.noise_seed)
+        self.noise_seed = noise_seed
+        init = sc.table["initial"]
+        pose, velocity = list(init["pose"]), list(init["velocity"])
+        if config.random_start is not None:
+            spread = config.random_start
+            dx, dy = rng.uniform(-1.0, 1.0, 2) * spread["position"]
+            pose = [pose[0] + dx, pose[1] + dy, pose[2] + rng.uniform(-1, 1) * spread["heading"]]
+            velocity[0] += rng.uniform(-1.0, 1.0) * spread["surge"]
+        pose, velocity = [float(p) for p in pose], [float(v) for v in velocity]
+        self.initial = (tuple(pose), tuple(velocity))
+
+        plant = self._plant_for(sc)
+        self.dt = sc.timestep
+        self.n_steps = round(sc.t_end / self.dt)
+        self.log_every = sc.log_every
+        disturbance_params = dataclasses.replace(sc.disturbance, seed=noise_seed)
+        self.disturbance = Disturbance(disturbance_params, plant.params, sc.t_end)
+        plant.set_disturbance(self.disturbance)
+        plant.set_current(config.current)
+        plant.reset(pose, velocity)
+        self.trajectory = get_trajectory(sc.table["trajectory"])
+        self.tau_max = sc.tau_max
+        self.ell = sc.controller().reference_offset(sc.controller_params())
+        data = plant.data
+        self._bad_pos = data.warning[int(mujoco.mjtWarning.mjWARN_BADQPOS)]
+        self._bad_acc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._warned = self._bad_pos.number + self._bad_acc.number
+
+        self.k = 0
+        self.t = 0.0
+        self.episode += 1
+        self.status = "running"
+        self._message = ""
+        self._prev_tau: tuple[float, float] | None = None
+        self._tv = [0.0, 0.0]
+        self._tau = (0.0, 0.0)
+        self._metrics = None
+        self._rows: list[list[float]] = []
+        self._summary = outputs.MetricsAccumulator() if self.keep_metrics else None
+        self._logging = self.keep_metrics or config.record is not None
+        if config.record is not None:
+            self._start_recording(config.record.replace("{episode}", str(self.episode)))
+        # the reference now and at the preview times: one sample per control period ahead
+        # (eta_d at physics step k is always sample(k dt), as the closed loop samples it)
+        period = self.action_repeat
+        self._preview_j = tuple(round(h / self.control_period) for h in self.preview)
+        horizon = max(self._preview_j, default=0)
+        sample = self.trajectory.sample
+        self._future = [sample(j * period * self.dt) for j in range(horizon + 1)]
+        self._head = 0
+        meas = plant.state
+        ref = self._future[0]
+        self._meas, self._ref = meas, ref
+        obs, _, _, _ = self._observe(meas, ref)
+        self._hold_callback()
+        return obs, self._info()
+
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.status != "running":
+            raise RuntimeError(
+                f"step() after the episode ended ({self.status}) or before reset(): call reset()"
+            )
+        a_u, a_r = float(action[0]), float(action[1])
+        if not (math.isfinite(a_u) and math.isfinite(a_r)):
+            raise ValueError(f"action must be finite, got {action!r}")
+        a_u = min(max(a_u, -1.0), 1.0)
+        a_r = min(max(a_r, -1.0), 1.0)
+        u_max, r_max = self.tau_max
+        tau_u, tau_r = a_u * u_max, a_r * r_max
+        plant = self.plant
+        model, data = plant.model, plant.data
+        ctrl = data.ctrl
+        ctrl[0] = tau_u
+        ctrl[1] = tau_r
+        self._tau = (tau_u, tau_r)
+        # per-step metrics of the closed loop: total variation (the time above the limits
+        # is zero, the action being clipped)
+        prev = self._prev_tau
+        if prev is not None:
+            tv = self._tv
+            tv[0] += abs(tau_u - prev[0])
+            tv[1] += abs(tau_r - prev[1])
+        self._prev_tau = (tau_u, tau_r)
+        repeat = self.action_repeat
+
+        dt, k, hold, mj_step = self.dt, self.k, self.disturbance.hold, mujoco.mj_step
+        meas, ref = self._meas, self._ref
+        if not callbacks.installed():  # e.g. removed by someone's set_mjcb_control(None)
+            callbacks.ensure_installed()
+        try:
+            for i in range(repeat):
+                t = k * dt
+                if i:
+                    meas = None  # read only where a row is logged
+                hold(t)
+                if self._logging and k % self.log_every == 0:
+                    if meas is None:
+                        meas, ref = plant.state, self.trajectory.sample(t)
+                    self._log_row(t, meas, ref, tau_u, tau_r)
+                mj_step(model, data)
+                k += 1
+        except BaseException:
+            self.status = "error"
+            self._release_callback()
+            self._end_recording("error")
+            raise
+        self.k = k
+        self.t = t = k * dt
+        meas = plant.state
+        future, head = self._future, self._head
+        n_future = len(future)
+        future[head] = self.trajectory.sample((k + (n_future - 1) * repeat) * dt)
+        self._head = head = head + 1 if head + 1 < n_future else 0
+        ref = future[head]  # sample(k dt)
+        self._meas, self._ref = meas, ref
+        obs, eta_e1, cos_e, finite = self._observe(meas, ref)
+
+        inv_scale, half_heading, half_effort = self._weights
+        reward = (
+            math.exp(-eta_e1 * inv_scale)
+            - half_heading * (1.0 - cos_e)
+            - half_effort * (a_u * a_u + a_r * a_r)
+        )
+        terminated = truncated = False
+        u, v, r = meas[3:]
+        reset = self._bad_pos.number + self._bad_acc.number != self._warned
+        if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset or not finite:
+            terminated, self.status = True, "diverged"
+            self._message = (
+                f"the state diverged at t = {t:.3f} s (u, v, r = {u:.3g}, {v:.3g}, {r:.3g})"
+            )
+            if reset:
+                self._message += " (MuJoCo reset an unstable state)"
+            obs = np.nan_to_num(obs)
+            reward = 0.0 if not math.isfinite(reward) else reward
+        elif not eta_e1 <= self.max_error:
+            terminated, self.status = True, "lost"
+            self._message = (
+                f"tracking lost at t = {t:.3f} s: eta_e1 = {eta_e1:.3g} m > max_error = "
+                f"{self.max_error:g} m"
+            )
+        elif k >= self.n_steps:
+            truncated, self.status = True, "ok"
+        info = self._info()
+        if terminated or truncated:
+            self._finish_episode(info)
+        return obs, reward, terminated, truncated, info
+
+    def _observe(self, meas, ref: Reference) -> tuple[np.ndarray, float, float, bool]:
+        """(observation, eta_e1, cos psi_e, state finite) at state ``meas``, reference ``ref``."""
+        x, y, psi, u, v, r = meas
+        c, s = math.cos(psi), math.sin(psi)
+        dx, dy = ref.x - x, ref.y - y
+        xd, yd = ref.x_dot, ref.y_dot
+        speed = math.hypot(xd, yd)
+        cd, sd = (xd / speed, yd / speed) if speed > 0.0 else (1.0, 0.0)  # psi_d
+        sin_e, cos_e = s * cd - c * sd, c * cd + s * sd  # psi - psi_d
+        values = [
+            c * dx + s * dy, -s * dx + c * dy, sin_e, cos_e,
+            c * xd + s * yd - u, -s * xd + c * yd - v, ref.r_d - r, u, v, r,
+        ]  # fmt: skip
+        future, head = self._future, self._head
+        n_future = len(future)
+        for j in self._preview_j:
+            p = future[(head + j) % n_future]
+            px, py = p.x - x, p.y - y
+            values.append(c * px + s * py)
+            values.append(-s * px + c * py)
+        obs = np.array(values, dtype=np.float32)
+        finite = math.isfinite(x + y + psi + u + v + r)
+        return obs, math.hypot(dx, dy), cos_e, finite
+
+    def _info(self) -> dict[str, Any]:
+        # plain tuples, not the NamedTuples: vector envs and SB3 deep-copy every info, and a
+        # NamedTuple's deepcopy costs about as much as the env step itself
+        return {
+            "t": self.t,
+            "state": tuple(self._meas),
+            "reference": tuple(self._ref),
+            "tau": self._tau,
+            "status": self.status,
+        }
+
+    # --- episode log: metrics and recording ------------------------------------------------
+    def _log_row(self, t: float, meas, ref: Reference, tau_u: float, tau_r: float) -> None:
+        """One row of the closed loop's :data:`auv_mj.signals.LOOP_SIGNALS`."""
+        x, y, psi, u, v, r = meas
+        c, s = math.cos(psi), math.sin(psi)
+        ell = self.ell
+        x_r, y_r = x + ell * c, y + ell * s
+        psi_d = ref.psi_d
+        d1, d2, d3 = self.disturbance(t, (u, v, r))
+        self._rows.append([
+            t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
+            math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
+            wrap_angle(psi - psi_d), d1, d2, d3,
+        ])  # fmt: skip
+        if len(self._rows) == BLOCK_ROWS:
+            self._flush_rows()
+
+    def _flush_rows(self) -> None:
+        if not self._rows:
+            return
+        table = np.array(self._rows, dtype=float)
+        self._rows = []
+        block = {s.name: table[:, i] for i, s in enumerate(LOOP_SIGNALS)}
+        if self._summary is not None:
+            self._summary(block)
+        if self._recorder is not None:
+            self._recorder.log_block(block)
+
+    def episode_metrics(self) -> dict | None:
+        """The closed loop's metrics of the last finished episode (``metrics=True``), as
+        :func:`auv_mj.outputs.metrics` computes them from the same logged signals; None
+        before one has finished or without ``metrics``. ``wall_time`` is not measured."""
+        return self._metrics
+
+    def _compute_metrics(self) -> dict:
+        result = RunResult(
+            scenario=self.config.scenario,
+            columns=None,
+            steps=self.k,
+            status=self.status,
+            message=self._message,
+            wall_time=0.0,
+            limit_time=(0.0, 0.0),  # the action is clipped to the limits
+            total_variation=(self._tv[0], self._tv[1]),
+            summary=self._summary if self._summary is not None else outputs.MetricsAccumulator(),
+        )
+        out = outputs.metrics(result)
+        out["controller"] = "env policy"
+        out["wall_time"] = out["realtime_factor"] = None
+        return out
+
+    def _finish_episode(self, info: dict[str, Any]) -> None:
+        self._release_callback()
+        self._flush_rows()
+        if self._summary is not None or self._recorder is not None:
+            self._metrics = self._compute_metrics()
+            if self._summary is not None:
+                info["metrics"] = self._metrics
+        self._end_recording(self.status)
+
+    def _start_recording(self, path: str) -> None:
+        from auv_mj.viz.recording import RunRecorder  # viz stays out of the physics core
+
+        sc = self.config.scenario
+        u_max, r_max = sc.tau_max
+        info: dict[str, Any] = {
+            "label": f"{sc.name} (env, episode {self.episode})",
+            "controller": "env policy",
+            "tau_u_max": u_max,
+            "tau_r_max": r_max,
+            "noise_seed": self.noise_seed,
+            "control_period": self.control_period,
+            "schema": Schema.of(),
+            "hull_mesh": sc.vehicle_model.hull_mesh,
+            "scenario": sc.to_toml(),
+        }
+        if self.ell > 0:
+            info["l"] = self.ell
+        self._recorder = RunRecorder(Path(path), info)
+
+    def _end_recording(self, status: str) -> None:
+        """Finish the episode's recording (if any) with ``status``; an interrupted one
+        gets the rows logged so far and no metrics."""
+        if self._recorder is None:
+            return
+        interrupted = status.startswith("interrupted")
+        if interrupted:
+            self._flush_rows()
+        recorder, self._recorder = self._recorder, None
+        recorder.finish(None if interrupted else self._metrics, status=status)
+
+    # --- rendering -------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (height x width x 3, uint8) of the hull, a camera following it, and
+        a green sphere at the desired position; needs an offscreen OpenGL context
+        (:data:`RENDER_HELP`)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode (use render_mode='rgb_array')")
+            return None
+        if self.plant is None:
+            raise RuntimeError("render() before reset()")
+        if self._renderer is None:
+            self._renderer = make_renderer(self.plant.model, self.height, self.width)
+        renderer = self._renderer
+        x, y, psi = self._meas[:3]
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        camera.lookat[:] = (x, y, 0.0)
+        camera.distance = 4.0
+        camera.azimuth = math.degrees(psi) + 150.0
+        camera.elevation = -30.0
+        renderer.update_scene(self.plant.data, camera=camera)
+        scene = renderer.scene
+        if scene.ngeom < scene.maxgeom:  # the desired position
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([0.08, 0.0, 0.0]),
+                np.array([self._ref.x, self._ref.y, 0.0]),
+                np.eye(3).ravel(),
+                np.array([0.2, 0.8, 0.2, 1.0], dtype=np.float32),
+            )
+            scene.ngeom += 1
+        return renderer.render()
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def close(self) -> None:
+        self._release_callback()
+        self._end_recording("interrupted (closed)")
+        self._close_renderer()
+        super().close()
+
+    def __del__(self) -> None:
+        try:
+            self._release_callback()
+        except Exception:  # at interpreter exit the modules may be gone
+            pass
+
+    # --- the plant's callback --------------------------------------------------------------
+    def _hold_callback(self) -> None:
+        """Register the plant's hydrodynamics callback for the episode (``with plant:`` from
+        reset to the episode's end: registering it at every step would cost more than the
+        step itself with the compiled hydrodynamics)."""
+        if not self._entered:
+            self.plant.__enter__()
+            self._entered = True
+
+    def _release_callback(self) -> None:
+        if getattr(self, "_entered", False):
+            self._entered = False
+            self.plant.__exit__(None, None, None)
+
+
+def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A :class:`mujoco.Renderer`, or RuntimeError naming MUJOCO_GL when no offscreen OpenGL
+    context can be made (:data:`RENDER_HELP`)."""
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:
+        raise RuntimeError(
+            f"{RENDER_HELP} (MuJoCo could not make one: {type(exc).__name__}: {exc})"
+        ) from exc
