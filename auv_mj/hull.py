@@ -36,9 +36,12 @@ import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
+
+if TYPE_CHECKING:  # trimesh (and the SciPy it imports) loads in 1.2 s: only to build the mesh
+    import trimesh
 
 from auv_mj import vehicles
 from auv_mj.params import SEAWATER_DENSITY
@@ -156,6 +159,8 @@ def build_mesh(
     diameter on both y and z); ``n_nose``, ``n_tail`` as in :func:`profile_points`.
     Vertices are rounded to ``VERTEX_DECIMALS`` so the mesh equals its OBJ file.
     """
+    import trimesh
+
     outline = profile_points(profile, n_nose, n_tail)
     mesh = trimesh.creation.revolve(outline, sections=sections, transform=_REVOLVE_Z_TO_BODY_X)
     mesh.apply_translation(-mesh.center_mass)

@@ -159,7 +159,7 @@ class Hydrodynamics:
         if self.planar:
             self._set_planar_moving(any(x != 0.0 for x in self._current_planar))
         if self.native is not None:
-            self.native.set_current(tuple(self._current_planar))
+            self.native.set_current(tuple(self._current_planar if self.planar else full))
 
     @property
     def current_field(self):
@@ -182,18 +182,15 @@ class Hydrodynamics:
 
     # --- the compiled handler ------------------------------------------------------------
     def enable_native(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """Give this simulation the compiled handler of :mod:`auv_mj.native.hydro` (the same
-        formula as the planar handler; the model must have been compiled with its numeric tag
-        slot, as ``Plant.load(engine="native")`` does). Planar hull only."""
-        if not self.planar:
-            raise ValueError(
-                "the native hydrodynamics handle the planar hull only; this model is general "
-                "(use engine 'python')"
-            )
+        """Give this simulation the compiled handlers of :mod:`auv_mj.native.hydro` (the same
+        formulas as the Python ones; the model must have been compiled with its numeric tag
+        slots, as ``Plant.load(engine="native")`` does): the planar one for the planar hull,
+        the general one (a body-frame current, no or a constant disturbance) for any other."""
         from auv_mj.native.hydro import Context  # numba is imported only when asked for
 
-        self.native = Context(model, data, self._rigid, self.params)
-        self.native.set_current(tuple(self._current_planar))
+        body = None if self.planar else self.body  # the general handler for any other joints
+        self.native = Context(model, data, self._rigid, self.params, body)
+        self.native.set_current(tuple(self._current_planar if self.planar else self._current))
         self._sync_native_disturbance()
 
     @property
@@ -216,7 +213,7 @@ class Hydrodynamics:
         elif self._constant is not None:
             native.set_constant(self._constant)
             self._native_disturbance = True
-        elif self._disturbance_f is not None and type(self._disturbance) is Eq40:
+        elif self.planar and self._disturbance_f is not None and type(self._disturbance) is Eq40:
             native.set_eq40(self._disturbance.params)
             self._disturbance.latch_into(native.hold)
             self._native_disturbance = True
@@ -544,8 +541,8 @@ class Plant:
         tau_r_max N m) to clamp the actuators, or None for unlimited inputs. path: another
         MJCF to compile instead of the vehicle's (it must have the vehicle's body and
         actuators; its joints are its own). engine: ``"python"`` (the reference handler) or
-        ``"native"`` (the compiled one of :mod:`auv_mj.native.hydro`, planar hull only, while
-        the disturbance has a compiled form; :attr:`hydro_engine` says which one steps).
+        ``"native"`` (the compiled one of :mod:`auv_mj.native.hydro`, while the disturbance
+        and the current have a compiled form; :attr:`hydro_engine` says which one steps).
         """
         v = vehicles.resolve(vehicle)
         if params is None:

@@ -231,6 +231,65 @@ def test_compiled_callback_steps_exactly_as_the_python_handler(
     assert states[0] == states[1]
 
 
+def _free_hull(tmp_path, engine: str) -> Plant:
+    from helpers import FREE_HULL
+
+    path = tmp_path / "free.xml"
+    path.write_text(FREE_HULL.format(x=0.0, y=-2.0, psi=0.3))
+    plant = Plant.load(path=path, engine=engine)
+    assert not plant.hydro.planar and plant.hydro_engine == engine
+    return plant
+
+
+def test_the_compiled_general_handler_equals_the_python_one(tmp_path):
+    """The 6-DOF handler (a free-joint hull, any orientation): the compiled solve is written
+    out over flat arrays where the Python one calls numpy and LAPACK, so the two agree to
+    rounding (1e-12 relative), not bit for bit."""
+    plants = {e: _free_hull(tmp_path, e) for e in ("python", "native")}
+    rng = np.random.default_rng(5)
+    for k in range(400):
+        qpos = np.concatenate((rng.normal(size=3) * 10, rng.normal(size=4)))
+        qpos[3:] /= np.linalg.norm(qpos[3:])
+        qvel = rng.normal(size=6) * (1.0, 0.5, 0.3, 0.2, 0.2, 0.3)
+        current = tuple(rng.normal(size=6) * 0.2) if k % 2 else None
+        constant = tuple(rng.normal(size=6) * 5) if k % 3 else None
+        inputs = rng.normal(size=2) * 20
+        applied = rng.normal(size=6)
+        out = []
+        for engine, plant in plants.items():
+            plant.set_current(current)
+            plant.set_disturbance(constant)
+            plant.data.qpos[:], plant.data.qvel[:] = qpos, qvel
+            plant.set_input(*inputs)
+            plant.data.qfrc_applied[:] = applied
+            mujoco.mj_forward(plant.model, plant.data)
+            before = plant.data.qfrc_passive.copy()
+            if engine == "python":
+                plant.hydro.general(plant.model, plant.data)
+            else:
+                from auv_mj.native.hydro import CALLBACK
+
+                assert plant.hydro_engine == "native"
+                CALLBACK(plant.model._address, plant.data._address)
+            out.append(plant.data.qfrc_passive - before)
+        scale = np.max(np.abs(out[0])) + 1.0
+        np.testing.assert_allclose(out[1], out[0], rtol=0, atol=1e-12 * scale)
+
+
+def test_a_free_hull_run_agrees_on_both_engines(tmp_path):
+    runs = []
+    for engine in ("python", "native"):
+        plant = _free_hull(tmp_path, engine)
+        plant.set_disturbance((1.0, -2.0, 0.5, 0.1, -0.1, 0.3))
+        plant.set_current((0.1, 0.05, 0.0, 0.0, 0.0, 0.0))
+        plant.reset(velocity=(1.0, 0.1, 0.05, 0.01, -0.02, 0.05))
+        plant.set_input(15.0, 2.0)
+        with plant:
+            plant.step(2000)  # 20 s of RK4 at 10 ms
+        runs.append(np.concatenate((plant.data.qpos, plant.data.qvel)))
+    np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9, atol=1e-12)
+
+
 def test_native_and_python_plants_step_side_by_side_in_one_process():
     """Both kinds registered at once: the dispatcher serves the Python handler and calls the
     compiled one through ctypes; each plant still steps as it does alone."""

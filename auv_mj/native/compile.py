@@ -26,6 +26,10 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.voidptr, types.void
 mj_fwdActuation = types.ExternalFunction(
     "mj_fwdActuation", types.void(types.voidptr, types.voidptr)
 )
+_vp = types.voidptr
+mj_jacBody = types.ExternalFunction("mj_jacBody", types.void(_vp, _vp, _vp, _vp, types.int32))
+mj_jacDot = types.ExternalFunction("mj_jacDot", types.void(_vp, _vp, _vp, _vp, _vp, types.int32))
+mj_fullM = types.ExternalFunction("mj_fullM", types.void(_vp, _vp, _vp))
 
 _OFFSETS = ffi.offsets()
 TIME_OFFSET = _OFFSETS["time"]

@@ -35,11 +35,15 @@ from auv_mj.native.compile import (
     NUMERIC_DATA_OFFSET,
     TIME_OFFSET,
     as_address,
+    as_pointer,
     doubles,
     int32_at,
     int64_at,
     jit,
+    mj_fullM,
     mj_fwdActuation,
+    mj_jacBody,
+    mj_jacDot,
 )
 
 TAG = 4.0e15 + 77.0  # numeric_data[n-2] of a model with native hydrodynamics
@@ -53,10 +57,18 @@ MOVING, CURRENT = 10, 11  # flag; (u_c, v_c, r_c)
 MODE, CONSTANT = 14, 15  # disturbance mode; a constant tau_d (3)
 NOISE = 18  # the held noise sample (3)
 DATA = 21  # the address of the mjData this context serves
+KIND = 22  # PLANAR or GENERAL
 VEHICLE = 24  # kernels.pack_vehicle
 DISTURBANCE = VEHICLE + kernels.VEHICLE_SIZE  # kernels.pack_disturbance
 SIZE = DISTURBANCE + kernels.DISTURBANCE_SIZE
 NO_DISTURBANCE, CONSTANT_DISTURBANCE, EQ40 = 0.0, 1.0, 2.0
+PLANAR, GENERAL = 0.0, 1.0
+# the general handler's slots, after the planar layout
+G_BODY, G_NV, G_XPOS, G_XMAT, G_BIAS = SIZE, SIZE + 1, SIZE + 2, SIZE + 3, SIZE + 4
+G_COEF = SIZE + 5  # kernels.pack_body
+G_CURRENT = G_COEF + kernels.BODY_SIZE  # nu_c (6)
+G_CONSTANT = G_CURRENT + 6  # a constant tau_d (6)
+G_SIZE = G_CONSTANT + 6
 
 
 @jit
@@ -113,6 +125,96 @@ def planar(m, d, ctx):
 
 
 @jit
+def general(m, d, ctx):
+    """:meth:`auv_mj.plant.Hydrodynamics._make_general`'s handler, compiled, for a body-frame
+    current and no or a constant disturbance (the same solve written out over flat arrays:
+    equal to the numpy version to rounding, ``tests/test_native.py``)."""
+    mj_fwdActuation(m, d)
+    nv = np.int64(ctx[G_NV])
+    body = np.int32(ctx[G_BODY])
+    jacp, jacr = np.zeros(3 * nv), np.zeros(3 * nv)
+    jacp_dot, jacr_dot = np.zeros(3 * nv), np.zeros(3 * nv)
+    point = np.int64(ctx[G_XPOS]) + 24 * np.int64(body)  # xpos[body]
+    mj_jacBody(m, d, as_pointer(jacp.ctypes.data), as_pointer(jacr.ctypes.data), body)
+    mj_jacDot(
+        m, d, as_pointer(jacp_dot.ctypes.data), as_pointer(jacr_dot.ctypes.data),
+        as_pointer(point), body,
+    )  # fmt: skip
+    xmat = doubles(np.int64(ctx[G_XMAT]) + 72 * np.int64(body), 9)  # body to world, row-major
+    qvel = doubles(np.int64(ctx[QVEL]), nv)
+    # body-frame Jacobian jac (6 x nv) = [R^T jacp; R^T jacr]; the bias c of nu_dot = J qacc + c
+    jac = np.zeros(6 * nv)
+    wp, wr = np.zeros(3), np.zeros(3)  # jacp_dot qvel, jacr_dot qvel (world)
+    for i in range(3):
+        for j in range(nv):
+            wp[i] += jacp_dot[i * nv + j] * qvel[j]
+            wr[i] += jacr_dot[i * nv + j] * qvel[j]
+    for i in range(3):
+        for j in range(nv):
+            sp = 0.0
+            sr = 0.0
+            for k in range(3):
+                sp += xmat[k * 3 + i] * jacp[k * nv + j]
+                sr += xmat[k * 3 + i] * jacr[k * nv + j]
+            jac[i * nv + j] = sp
+            jac[(i + 3) * nv + j] = sr
+    nu = np.zeros(6)
+    for i in range(6):
+        for j in range(nv):
+            nu[i] += jac[i * nv + j] * qvel[j]
+    c = np.zeros(6)
+    for i in range(3):
+        for k in range(3):
+            c[i] += xmat[k * 3 + i] * wp[k]
+            c[i + 3] += xmat[k * 3 + i] * wr[k]
+    # - omega x v_lin
+    c[0] -= nu[4] * nu[2] - nu[5] * nu[1]
+    c[1] -= nu[5] * nu[0] - nu[3] * nu[2]
+    c[2] -= nu[3] * nu[1] - nu[4] * nu[0]
+    cur = ctx[G_CURRENT : G_CURRENT + 6]
+    wrench = np.array(
+        kernels.body_force(
+            nu[0] - cur[0], nu[1] - cur[1], nu[2] - cur[2],
+            nu[3] - cur[3], nu[4] - cur[4], nu[5] - cur[5], ctx[G_COEF:G_CURRENT],
+        )
+    )  # fmt: skip
+    if ctx[MODE] == CONSTANT_DISTURBANCE:
+        for i in range(6):
+            wrench[i] += ctx[G_CONSTANT + i]
+    added = ctx[G_COEF : G_COEF + 6]
+    mass = np.zeros(nv * nv)
+    mj_fullM(m, d, as_pointer(mass.ctypes.data))
+    passive = doubles(np.int64(ctx[PASSIVE]), nv)
+    applied = doubles(np.int64(ctx[APPLIED]), nv)
+    actuator = doubles(np.int64(ctx[ACTUATOR]), nv)
+    bias = doubles(np.int64(ctx[G_BIAS]), nv)
+    # (M + J^T M_A J) qacc = F_o + J^T (wrench - M_A c)
+    rhs = np.zeros(nv)
+    for j in range(nv):
+        acc = passive[j] + applied[j] + actuator[j] - bias[j]
+        for i in range(6):
+            acc += jac[i * nv + j] * (wrench[i] - added[i] * c[i])
+        rhs[j] = acc
+    for a in range(nv):
+        for b in range(nv):
+            acc = 0.0
+            for i in range(6):
+                acc += jac[i * nv + a] * added[i] * jac[i * nv + b]
+            mass[a * nv + b] += acc
+    kernels.solve(mass, rhs, nv)  # rhs is qacc now
+    for i in range(6):
+        nu_dot = c[i]
+        for j in range(nv):
+            nu_dot += jac[i * nv + j] * rhs[j]
+        wrench[i] -= added[i] * nu_dot
+    for j in range(nv):
+        acc = 0.0
+        for i in range(6):
+            acc += jac[i * nv + j] * wrench[i]
+        passive[j] += acc
+
+
+@jit
 def context_address(m, d):
     """The context address of a native simulation, or 0 for any other model or data."""
     n = int32_at(as_address(m) + NNUMERICDATA_OFFSET)
@@ -128,10 +230,14 @@ def context_address(m, d):
 
 
 def _callback(m, d):
-    """MuJoCo's ``mjcb_control``: the planar hydrodynamics of a tagged simulation."""
+    """MuJoCo's ``mjcb_control``: the hydrodynamics of a tagged simulation."""
     address = context_address(m, d)
     if address != 0:
-        planar(m, d, doubles(address, SIZE))
+        ctx = doubles(address, SIZE)
+        if ctx[KIND] == PLANAR:
+            planar(m, d, ctx)
+        else:
+            general(m, d, doubles(address, G_SIZE))
 
 
 with ffi.compile_lock():  # the cfunc compiles (or loads from the cache) everything it calls
@@ -152,7 +258,9 @@ class Context:
     plant holds it); :meth:`detach` removes the tag.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, rigid, params) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, rigid, params, body: int | None = None
+    ) -> None:
         try:
             model.numeric(NUMERIC)
         except KeyError:
@@ -162,8 +270,16 @@ class Context:
         if model.numeric(NUMERIC).adr[0] != model.nnumericdata - RESERVED:
             raise ValueError(f"<numeric name='{NUMERIC}'> must be the model's last numeric")
         self.model, self.data = model, data
-        ctx = np.zeros(SIZE)
+        self.general = body is not None  # the general handler (any joints) for this body
+        ctx = np.zeros(G_SIZE if self.general else SIZE)
         ctx[DATA] = ffi.exact_address(data._address)
+        if self.general:
+            ctx[KIND] = GENERAL
+            ctx[G_BODY], ctx[G_NV] = body, model.nv
+            ctx[G_XPOS] = ffi.exact_address(data.xpos.ctypes.data)
+            ctx[G_XMAT] = ffi.exact_address(data.xmat.ctypes.data)
+            ctx[G_BIAS] = ffi.exact_address(data.qfrc_bias.ctypes.data)
+            ctx[G_COEF:G_CURRENT] = kernels.pack_body(params)
         for slot, array in (
             (QPOS, data.qpos), (QVEL, data.qvel), (PASSIVE, data.qfrc_passive),
             (APPLIED, data.qfrc_applied), (ACTUATOR, data.qfrc_actuator),
@@ -187,14 +303,21 @@ class Context:
     def detach(self) -> None:
         self.model.numeric_data[-RESERVED:] = 0.0
 
-    def set_current(self, current: tuple[float, float, float]) -> None:
+    def set_current(self, current: tuple[float, ...]) -> None:
+        """nu_c: (u_c, v_c, r_c) for the planar handler, all six components for the general."""
+        if self.general:
+            self.array[G_CURRENT : G_CURRENT + 6] = current
+            return
         self.array[CURRENT : CURRENT + 3] = current
         self.array[MOVING] = 1.0 if any(x != 0.0 for x in current) else 0.0
 
-    def set_constant(self, tau_d: tuple[float, float, float] | None) -> None:
-        """A constant tau_d (None: none)."""
+    def set_constant(self, tau_d: tuple[float, ...] | None) -> None:
+        """A constant tau_d (None: none): 3 numbers planar, 6 general."""
         if tau_d is None:
             self.array[MODE] = NO_DISTURBANCE
+        elif self.general:
+            self.array[MODE] = CONSTANT_DISTURBANCE
+            self.array[G_CONSTANT : G_CONSTANT + 6] = tau_d
         else:
             self.array[MODE] = CONSTANT_DISTURBANCE
             self.array[CONSTANT : CONSTANT + 3] = tau_d

@@ -54,6 +54,66 @@ def f_uvr(u, v, r, vp):
     return (m * v * r + hx) / vp[10], (-m * u * r + hy) / vp[11], hn / vp[12]
 
 
+BODY_SIZE = 18
+"""pack_body layout: added mass (6), linear damping (6), quadratic damping (6), 6-DOF order."""
+
+
+def pack_body(p: VehicleParams) -> np.ndarray:
+    """The coefficients :func:`body_force` reads, from ``p``."""
+    return np.array([*p.added_mass, *p.linear_damping, *p.quadratic_damping], dtype=float)
+
+
+@jit
+def body_force(u, v, w, pr, q, r, bp):
+    """:func:`auv_mj.hydro.body_force` (the 6-DOF Kirchhoff terms and damping)."""
+    a1, a2, a3, a4, a5, a6 = bp[0], bp[1], bp[2], bp[3], bp[4], bp[5]
+    l1, l2, l3, l4, l5, l6 = bp[6], bp[7], bp[8], bp[9], bp[10], bp[11]
+    d1, d2, d3, d4, d5, d6 = bp[12], bp[13], bp[14], bp[15], bp[16], bp[17]
+    pu, pv, pw, pp, pq, pr_ = a1 * u, a2 * v, a3 * w, a4 * pr, a5 * q, a6 * r
+    fx = -(q * pw - r * pv)
+    fy = -(r * pu - pr * pw)
+    fz = -(pr * pv - q * pu)
+    mx = -((v * pw - w * pv) + (q * pr_ - r * pq))
+    my = -((w * pu - u * pw) + (r * pp - pr * pr_))
+    mz = -((u * pv - v * pu) + (pr * pq - q * pp))
+    return (
+        fx - (l1 + d1 * abs(u)) * u,
+        fy - (l2 + d2 * abs(v)) * v,
+        fz - (l3 + d3 * abs(w)) * w,
+        mx - (l4 + d4 * abs(pr)) * pr,
+        my - (l5 + d5 * abs(q)) * q,
+        mz - (l6 + d6 * abs(r)) * r,
+    )
+
+
+@jit
+def solve(a, b, n):
+    """x with A x = b for the n x n row-major ``a`` (overwritten) and ``b`` (overwritten with
+    x): Gaussian elimination with partial pivoting (numpy's LAPACK solve in the Python handler;
+    the two agree to rounding)."""
+    for col in range(n):
+        pivot = col
+        for row in range(col + 1, n):
+            if abs(a[row * n + col]) > abs(a[pivot * n + col]):
+                pivot = row
+        if pivot != col:
+            for j in range(n):
+                a[col * n + j], a[pivot * n + j] = a[pivot * n + j], a[col * n + j]
+            b[col], b[pivot] = b[pivot], b[col]
+        inv = 1.0 / a[col * n + col]
+        for row in range(col + 1, n):
+            f = a[row * n + col] * inv
+            if f != 0.0:
+                for j in range(col, n):
+                    a[row * n + j] -= f * a[col * n + j]
+                b[row] -= f * b[col]
+    for row in range(n - 1, -1, -1):
+        acc = b[row]
+        for j in range(row + 1, n):
+            acc -= a[row * n + j] * b[j]
+        b[row] = acc / a[row * n + row]
+
+
 # --- eq. (40) -------------------------------------------------------------------------------
 
 DISTURBANCE_SIZE = 12
