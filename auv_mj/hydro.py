@@ -55,7 +55,7 @@ def planar_force(u: float, v: float, r: float, p: VehicleParams) -> tuple[float,
 
     Written out (a test holds it equal to :func:`body_force`) because it runs at every
     integrator stage of the planar plant: the hydrodynamic part of eq. (2),
-    X = -Y_vdot v r + X_u u + X_|u|u |u| u, Y = X_udot u r + ..., N = (X_udot - Y_vdot) u v + ...
+    X = -Y_vdot v r + X_u u + X_|u|u |u| u, Y = X_udot u r + ..., N = (Y_vdot - X_udot) u v + ...
     """
     a1, a2, _, _, _, _ = p.added_mass
     l1, l2, _, _, _, l6 = p.linear_damping

@@ -701,8 +701,9 @@ def table_values(rows: list[Row], breakdown: dict[str, float], sim_time: float) 
         "callback_us": diff_s(empty, floor) * per_call,
         "body_us": diff_s(plant, empty) * per_call,
         "budget_us": -diff_s(empty, floor, scale=PLANT_TARGET) * per_call,
-        "loop_us": diff_s(closed, r["plant_d"]) / floor.steps * 1e6,
-        "closed_us": closed.us_per_step(closed.wall),
+        # the Python engine's loop on top of its plant (the section on the Python engine)
+        "loop_us": diff_s(r["closed_python"], r["plant_d"]) / floor.steps * 1e6,
+        "closed_us": r["closed_python"].us_per_step(r["closed_python"].wall),
         "closed_rtf": sim_time / closed.wall,
         "full_rtf": sim_time / r["full"].wall,
         "shell_s": r["shell"].wall,
@@ -712,7 +713,7 @@ def table_values(rows: list[Row], breakdown: dict[str, float], sim_time: float) 
         "figures_s": breakdown["figures"],
         "noise_restarts": restarts,
         "reference_ms_per_restart": r["reference"].wall / restarts * 1e3,
-        "ref_over_closed_quiet": per_rep_ratio(r["reference_quiet"], r["closed_quiet"]),
+        "ref_over_closed_quiet": per_rep_ratio(r["reference_quiet"], r["closed_quiet_python"]),
         "evaluations_per_pvs_step": evaluations * PVS_DT / dt,
     }
 
