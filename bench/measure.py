@@ -196,23 +196,25 @@ def time_plant_native(sc: Scenario, n: int, disturbed: bool) -> float:
 SWEEP_RUNS, SWEEP_T_END = 12, 200.0  # issue 12: 12 runs of 200 s
 
 
-def sweep_spec():
+def sweep_spec(quick: bool = False):
+    """12 Case 1 runs of 200 s (``quick``: 4 of 20 s, to check the script only)."""
     from auv_mj.sweep.spec import parse_spec
 
+    runs, t_end = (4, 20.0) if quick else (SWEEP_RUNS, SWEEP_T_END)
     table = {
         "name": "bench_threads",
         "base": "case1",
-        "set": {"t_end": SWEEP_T_END},
-        "axes": [{"seeds": SWEEP_RUNS}],
+        "set": {"t_end": t_end},
+        "axes": [{"seeds": runs}],
     }
     return parse_spec(table, name="bench_threads")
 
 
-def time_sweep(workers: int, pool: str) -> float:
+def time_sweep(workers: int, pool: str, quick: bool = False) -> float:
     """``auv-mj sweep`` of :func:`sweep_spec` in this process (no figures), wall s."""
     from auv_mj.sweep.execution import sweep
 
-    spec = sweep_spec()
+    spec = sweep_spec(quick)
     with tempfile.TemporaryDirectory(prefix="auv_mj_bench_") as tmp:
         t0 = time.perf_counter()
         status = sweep(spec, Path(tmp) / "out", workers=workers, pool=pool, quiet=True,
@@ -581,7 +583,7 @@ def measure_table(sc: Scenario, reps: int, quick: bool, refs: dict) -> list[Row]
             Row(
                 f"sweep_{pool}_{w}",
                 f"sweep: {SWEEP_RUNS} Case 1 runs of {SWEEP_T_END:g} s, {label}",
-                lambda w=w, pool=pool: time_sweep(w, pool),
+                lambda w=w, pool=pool: time_sweep(w, pool, quick),
                 None,
             )
             for w, pool, label in (
