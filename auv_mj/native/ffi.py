@@ -18,7 +18,6 @@ the fields still works, and one that the probe cannot read makes :func:`problem`
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import functools
 import hashlib
 import os
@@ -55,11 +54,32 @@ def load_library() -> Path:
 
 _PROBE = """<mujoco><custom><numeric name="probe" size="{n}"/></custom><worldbody><body>
 <joint type="slide"/><geom size="0.1" mass="1"/></body></worldbody></mujoco>"""
-_SCAN_WORDS = 1 << 17  # 1 MiB: mjData's fixed part (solver statistics, timers) is ~170 KB
+_SCAN_DATA = 1 << 20  # bytes: mjData's fixed part (solver statistics, timers) is ~170 KB
+_SCAN_MODEL = 1 << 15  # bytes: mjModel's fixed part is a few KB
+_PAGE = 4096
 
 
-def _words(address: int, n: int, ctype) -> np.ndarray:
-    return np.ctypeslib.as_array((ctype * n).from_address(address))
+def _memory(address: int, nbytes: int) -> np.ndarray:
+    """Up to ``nbytes`` of this process's memory from ``address``, as bytes, stopping at the
+    first page that is not mapped. Read through ``/proc/self/mem``, which reports an unmapped
+    page as an error where a plain read would crash the process: the probes scan past the end
+    of a struct whose size they do not know (an allocation that large may be its own mapping)."""
+    chunks = []
+    with open("/proc/self/mem", "rb", buffering=0) as mem:
+        start = address
+        end = address + nbytes
+        while start < end:
+            stop = min(end, (start // _PAGE + 1) * _PAGE)
+            try:
+                chunk = os.pread(mem.fileno(), stop - start, start)
+            except OSError:
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+            start += len(chunk)
+    data = b"".join(chunks)
+    return np.frombuffer(data[: len(data) // 8 * 8], dtype=np.uint8)
 
 
 def _probe(n: int, time_value: float, warnings: tuple[int, int]):
@@ -69,10 +89,10 @@ def _probe(n: int, time_value: float, warnings: tuple[int, int]):
     bad_pos, bad_acc = mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQACC
     data.warning[int(bad_pos)].number = warnings[0]
     data.warning[int(bad_acc)].number = warnings[1]
-    m32 = _words(model._address, 4096, ctypes.c_int32)
-    m64 = _words(model._address, 2048, ctypes.c_int64)
-    d32 = _words(data._address, 2 * _SCAN_WORDS, ctypes.c_int32)
-    d64 = _words(data._address, _SCAN_WORDS, ctypes.c_double)
+    m = _memory(model._address, _SCAN_MODEL)
+    d = _memory(data._address, _SCAN_DATA)
+    m32, m64 = m.view(np.int32), m.view(np.int64)
+    d32, d64 = d.view(np.int32), d.view(np.float64)
 
     def where(words, value, size):
         return {size * int(i) for i in np.flatnonzero(words == value)}
@@ -148,6 +168,8 @@ def environment_problem() -> str | None:
         import numba  # noqa: F401
     except ImportError as exc:
         return f"numba is not installed ({exc})"
+    if not Path("/proc/self/mem").exists():
+        return "the struct probes read /proc/self/mem, which this system does not have"
     try:
         load_library()
         offsets()
