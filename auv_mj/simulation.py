@@ -238,8 +238,9 @@ def run(
     k = 0
     t = 0.0
     compiled = None
-    # the compiled loop does not model currents: a run with one takes the Python loop
-    if scenario.engine == "native" and plant.hydro_engine == "native" and field is None:
+    # a run with a current field has Python hydrodynamics (the compiled handler has no
+    # fields), so it takes the Python loop too
+    if scenario.engine == "native" and plant.hydro_engine == "native":
         from auv_mj.native import loop as native_loop
 
         if native_loop.missing(controller, trajectory, disturbance, plant) is None:

@@ -290,6 +290,15 @@ def test_a_free_hull_run_agrees_on_both_engines(tmp_path):
     np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9, atol=1e-12)
 
 
+def test_the_compiled_loop_refuses_a_general_plant_its_hydrodynamics_serve(tmp_path):
+    plant = _free_hull(tmp_path, "native")
+    assert plant.hydro.native_ready  # the compiled general handler serves it...
+    controller, trajectory = ct.CT(), TRAJECTORIES["trajectory1"]
+    dist = Disturbance(DisturbanceParams(), plant.params, 1.0)
+    why = native_loop.missing(controller, trajectory, dist, plant)
+    assert why is not None and "planar hull only" in why  # ...but the loop steers x, y, psi
+
+
 def test_native_and_python_plants_step_side_by_side_in_one_process():
     """Both kinds registered at once: the dispatcher serves the Python handler and calls the
     compiled one through ctypes; each plant still steps as it does alone."""

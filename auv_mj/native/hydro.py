@@ -52,12 +52,12 @@ NUMERIC = "auv_mj_native_hydrodynamics"  # the name of that <numeric>
 
 # context layout (float64 slots; addresses stored exactly as floats, see ffi.exact_address)
 QPOS, QVEL, PASSIVE, APPLIED, ACTUATOR = 0, 1, 2, 3, 4  # addresses
-M_LIN, M_ROT, INV_U, INV_V, INV_R = 5, 6, 7, 8, 9
-MOVING, CURRENT = 10, 11  # flag; (u_c, v_c, r_c)
-MODE, CONSTANT = 14, 15  # disturbance mode; a constant tau_d (3)
-NOISE = 18  # the held noise sample (3)
-DATA = 21  # the address of the mjData this context serves
-KIND = 22  # PLANAR or GENERAL
+M_LIN, INV_U, INV_V, INV_R = 5, 6, 7, 8
+MOVING, CURRENT = 9, 10  # flag; (u_c, v_c, r_c)
+MODE, CONSTANT = 13, 14  # disturbance mode; a constant tau_d (3)
+NOISE = 17  # the held noise sample (3)
+DATA = 20  # the address of the mjData this context serves
+KIND = 21  # PLANAR or GENERAL
 VEHICLE = 24  # kernels.pack_vehicle
 DISTURBANCE = VEHICLE + kernels.VEHICLE_SIZE  # kernels.pack_disturbance
 SIZE = DISTURBANCE + kernels.DISTURBANCE_SIZE
@@ -287,7 +287,7 @@ class Context:
             ctx[slot] = ffi.exact_address(array.ctypes.data)
         m_lin, m_rot = rigid
         a1, a2, _, _, _, a6 = params.added_mass
-        ctx[M_LIN], ctx[M_ROT] = m_lin, m_rot
+        ctx[M_LIN] = m_lin
         ctx[INV_U], ctx[INV_V], ctx[INV_R] = (
             1.0 / (m_lin + a1), 1.0 / (m_lin + a2), 1.0 / (m_rot + a6),
         )  # fmt: skip

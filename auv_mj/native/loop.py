@@ -141,7 +141,6 @@ def advance(
 class NativeController:
     kind: int  # kernels.CT, kernels.SMC
     pack: Callable  # params -> float64 array (kernels.CONTROLLER_SIZE)
-    state_size: int
 
 
 @dataclass(frozen=True)
@@ -170,9 +169,9 @@ def _register_builtins() -> None:
     from auv_mj.controllers.smc import SMC
     from auv_mj.trajectories import LineThenCircle, Sinusoid
 
-    register_controller(CT, NativeController(kernels.CT, kernels.pack_ct, 4))
-    register_controller(SMC, NativeController(kernels.SMC, kernels.pack_smc, 2))
-    register_controller(CTAW, NativeController(kernels.CT_AW, kernels.pack_ct_aw, 4))
+    register_controller(CT, NativeController(kernels.CT, kernels.pack_ct))
+    register_controller(SMC, NativeController(kernels.SMC, kernels.pack_smc))
+    register_controller(CTAW, NativeController(kernels.CT_AW, kernels.pack_ct_aw))
     register_trajectory(Sinusoid, NativeTrajectory(kernels.SINUSOID, kernels.pack_sinusoid))
     register_trajectory(
         LineThenCircle, NativeTrajectory(kernels.LINE_THEN_CIRCLE, kernels.pack_line_then_circle)
@@ -188,6 +187,8 @@ def missing(controller, trajectory, disturbance, plant) -> str | None:
         return f"controller {type(controller).__name__} has no compiled form"
     if type(trajectory) not in TRAJECTORIES:
         return f"trajectory {trajectory!r} has no compiled form"
+    if not plant.hydro.planar:
+        return "the compiled loop steers the planar hull only (x, y, psi; u, v, r)"
     if not plant.hydro.native_ready:
         return "the plant's hydrodynamics have no compiled form"
     if type(disturbance) is not Disturbance:
