@@ -158,6 +158,9 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
         f"max |tau_r| {f(values['max_abs_tau_r'], '{:.1f}')} N m",
         f"  outputs in {out}/",
     ]
+    why = (values.get("engine") or {}).get("why_python")
+    if why:
+        lines.insert(2, f"  python loop: {why}")
     return "\n".join(lines)
 
 

@@ -96,8 +96,7 @@ class Disturbance:
 
     def noise_at(self, t: float) -> Vec3:
         """The noise terms (gain x eps) in force at time t: sample floor(t / Ts)."""
-        k = min(math.floor(t / self._ts + 1e-9), self._last)
-        n1, n2, n3 = self._rows[max(k, 0)]
+        n1, n2, n3 = self._rows[noise_index(t, self._ts, self._last)]
         return n1, n2, n3
 
     def hold(self, t: float) -> None:
@@ -120,28 +119,47 @@ class Disturbance:
             sink(self._held)
 
     def _make_of_f(self):
-        # eq. (40) with its coefficients bound as plain floats: it runs at every RK4 stage.
-        ku, kv, kr = (float(x) for x in self.params.uncertainty)
-        c1, c2, c3 = (float(x) for x in self.params.constant)
-        a1, a2, a3 = (float(x) for x in self.params.amplitude)
-        w1, w2, w3 = (float(x) for x in self.params.frequency)
-        sin = math.sin
+        params = self.params
 
         def of_f(t: float, f_u: float, f_v: float, f_r: float) -> Vec3:
-            """Body-frame (tau_d1 N, tau_d2 N, tau_d3 N m) at time t, given f_u, f_v (m/s^2)
-            and f_r (rad/s^2) of eq. (3) at the current state: eq. (40)."""
-            n1, n2, n3 = self._held
-            return (
-                ku * f_u + c1 + a1 * sin(w1 * t) + n1,
-                kv * f_v + c2 + a2 * sin(w2 * t) + n2,
-                kr * f_r + c3 + a3 * sin(w3 * t) + n3,
-            )
+            """:func:`eq40` with this run's coefficients and held noise sample."""
+            return eq40(t, f_u, f_v, f_r, params, self._held)
 
         return of_f
 
     def __call__(self, t: float, nu: Vec3) -> Vec3:
         """Body-frame (tau_d1 N, tau_d2 N, tau_d3 N m) at time t and body-frame velocity
         nu = (u, v, r) (m/s, m/s, rad/s): the plant's disturbance signature."""
-        u, v, r = nu
-        f_u, f_v, f_r = f_uvr(u, v, r, self.vehicle)
-        return self.of_f(t, f_u, f_v, f_r)
+        return disturbance(t, nu, self.params, self.vehicle, self._held)
+
+
+def eq40(t: float, f_u: float, f_v: float, f_r: float, p: DisturbanceParams, noise: Vec3) -> Vec3:
+    """Body-frame (tau_d1 N, tau_d2 N, tau_d3 N m) of eq. (40) at time t, given f_u, f_v
+    (m/s^2) and f_r (rad/s^2) of eq. (3) at the current state and the held noise sample
+    ``noise`` (gain x eps, N and N m)."""
+    ku, kv, kr = p.uncertainty
+    c1, c2, c3 = p.constant
+    a1, a2, a3 = p.amplitude
+    w1, w2, w3 = p.frequency
+    n1, n2, n3 = noise
+    return (
+        ku * f_u + c1 + a1 * math.sin(w1 * t) + n1,
+        kv * f_v + c2 + a2 * math.sin(w2 * t) + n2,
+        kr * f_r + c3 + a3 * math.sin(w3 * t) + n3,
+    )
+
+
+def disturbance(
+    t: float, nu: Vec3, p: DisturbanceParams, vehicle: VehicleParams, noise: Vec3
+) -> Vec3:
+    """:func:`eq40` at body velocity nu = (u, v, r) (m/s, m/s, rad/s), f of eq. (3) on
+    ``vehicle``."""
+    u, v, r = nu
+    f_u, f_v, f_r = f_uvr(u, v, r, vehicle)
+    return eq40(t, f_u, f_v, f_r, p, noise)
+
+
+def noise_index(t: float, ts: float, last: int) -> int:
+    """The noise sample held at time t (s): floor(t / Ts), within the drawn samples 0..last."""
+    k = min(math.floor(t / ts + 1e-9), last)
+    return max(k, 0)

@@ -89,6 +89,12 @@ def kinematics(psi: float, u: float, v: float, r: float) -> tuple[float, float, 
     return u * c - v * s, u * s + v * c, r
 
 
+def body_velocity(psi: float, x_dot: float, y_dot: float) -> tuple[float, float]:
+    """(u, v): the earth-frame velocity (x_dot, y_dot) in body axes, eq. (1) inverted."""
+    c, s = math.cos(psi), math.sin(psi)
+    return c * x_dot + s * y_dot, -s * x_dot + c * y_dot
+
+
 def derivative(
     state,
     tau_u: float,

@@ -278,7 +278,11 @@ def metrics(result: RunResult) -> dict:
         "wall_time": result.wall_time,
         "realtime_factor": sim_time / result.wall_time if result.wall_time > 0 else None,
         # how it ran, not what: both engines give the same numbers (tests/test_native.py)
-        "engine": {"loop": result.engine[0], "hydrodynamics": result.engine[1]},
+        "engine": {
+            "loop": result.engine[0],
+            "hydrodynamics": result.engine[1],
+            "why_python": result.engine_reason or None,  # why the native engine's loop did not run
+        },
         "window": sample["window"],
         "eta_e1": sample["eta_e1"],
         "eta_e2": sample["eta_e2"],

@@ -33,9 +33,18 @@ import mujoco
 import numpy as np
 
 from auv_mj import callbacks, hydro6, vehicles
+from auv_mj.added_mass import (
+    body_jacobian,
+    general_passive,
+    planar_f,
+    planar_passive,
+    velocity_bias,
+)
 from auv_mj.currents import body_current
+from auv_mj.dynamics import body_velocity
 from auv_mj.hydro import body_force, planar_force
 from auv_mj.integrators import ENGINES
+from auv_mj.limits import INPUT_LIMIT
 from auv_mj.params import VehicleParams
 from auv_mj.params6 import SixDofParams
 
@@ -49,7 +58,7 @@ DisturbanceOfF = Callable[[float, float, float, float], tuple[float, float, floa
 """tau_d(t, f_u, f_v, f_r): a disturbance that depends on the state only through f of eq. (3)
 (m/s^2, m/s^2, rad/s^2), as eq. (40) does; offered as a disturbance's ``of_f`` method."""
 
-MAX_INPUT = 1e9  # N, N m: beyond this (or non-finite) MuJoCo 4.0's actuation hangs
+MAX_INPUT = INPUT_LIMIT  # N, N m: beyond this (or non-finite) MuJoCo 4.0's actuation hangs
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -315,6 +324,8 @@ class Hydrodynamics:
         self._set_planar_field = set_field
         set_field(self._field)
 
+        inv, added = (inv_u, inv_v, inv_r), (a1, a2, a6)
+
         def planar(m: mujoco.MjModel, d: mujoco.MjData) -> None:
             if d is not data:
                 return  # another simulation's MjData: never touch it
@@ -323,55 +334,33 @@ class Hydrodynamics:
                 psi = qpos[2]
                 xd, yd, r = qvel.tolist()
                 c, s = cos(psi), sin(psi)
-                u = c * xd + s * yd
-                v = -s * xd + c * yd
-                # F_o: every other generalized force (qfrc_bias is zero for this structure),
-                # and its body-frame components F_b = J^-T F_o.
-                p0, p1, p2 = passive.tolist()
-                q0, q1, q2 = applied.tolist()
-                t0, t1, t2 = actuator.tolist()
-                fx, fy, fn = p0 + q0 + t0, p1 + q1 + t1, p2 + q2 + t2
-                fbu, fbv = c * fx + s * fy, -s * fx + c * fy
+                u, v = body_velocity(psi, xd, yd)
                 # hydrodynamics on the velocity relative to the water, nu_r = nu - nu_c
                 if field is not None:  # earth-frame field: h(nu_r) + M_A nu_c_dot
                     uc, vc, ucd, vcd = body_current(sample(d.time, qpos[0], qpos[1]), c, s,
                                                     xd, yd, r)  # fmt: skip
                     hx, hy, hn = planar_force(u - uc, v - vc, r, params)
-                    hx += a1_ * ucd
-                    hy += a2_ * vcd
+                    h = (hx + a1_ * ucd, hy + a2_ * vcd, hn)
                 elif moving:
                     uc, vc, rc = current
-                    hx, hy, hn = planar_force(u - uc, v - vc, r - rc, params)
+                    h = planar_force(u - uc, v - vc, r - rc, params)
                 else:  # still water, nu_r = nu: skip the subtraction (a cell read, no more)
-                    hx, hy, hn = planar_force(u, v, r, params)
-                # Body-frame eq. (2), rigid plus added mass, solved for nu_dot:
-                # (m + a1) u_dot = F_u + h_u + m v r + tau_d1, ..., i.e. eq. (3):
-                # nu_dot = f + M^-1 (F_b + tau_d) with f = (f_u, f_v, f_r) below.
-                f_u = (hx + m_lin * v * r) * inv_u
-                f_v = (hy - m_lin * u * r) * inv_v
-                f_r = hn * inv_r
+                    h = planar_force(u, v, r, params)
+                f = planar_f(h, u, v, r, m_lin, inv)  # eq. (3)'s f of the plant's own solve
                 if self._disturbance_f is not None:
                     if field is None:
-                        d1, d2, d3 = self._disturbance_f(d.time, f_u, f_v, f_r)
+                        tau_d = self._disturbance_f(d.time, *f)
                     else:  # eq. (40) on the f of eq. (3) at nu, as tau_d(t, nu) has it
-                        sx, sy, sn = planar_force(u, v, r, params)
-                        d1, d2, d3 = self._disturbance_f(
-                            d.time, (sx + m_lin * v * r) * inv_u, (sy - m_lin * u * r) * inv_v,
-                            sn * inv_r,
-                        )  # fmt: skip
+                        still = planar_f(planar_force(u, v, r, params), u, v, r, m_lin, inv)
+                        tau_d = self._disturbance_f(d.time, *still)
                 elif self._disturbed:
-                    d1, d2, d3 = self._disturbance(d.time, (u, v, r))
+                    tau_d = self._disturbance(d.time, (u, v, r))
                 else:
-                    d1 = d2 = d3 = 0.0
-                u_dot = f_u + (fbu + d1) * inv_u
-                v_dot = f_v + (fbv + d2) * inv_v
-                r_dot = f_r + (fn + d3) * inv_r
-                # Callback wrench h + tau_d - M_A nu_dot, rotated to generalized forces.
-                bx = hx + d1 - a1 * u_dot
-                by = hy + d2 - a2 * v_dot
-                passive[0] = p0 + c * bx - s * by
-                passive[1] = p1 + s * bx + c * by
-                passive[2] = p2 + hn + d3 - a6 * r_dot
+                    tau_d = (0.0, 0.0, 0.0)
+                passive[:] = planar_passive(
+                    c, s, passive.tolist(), applied.tolist(), actuator.tolist(), h, f, tau_d,
+                    added, inv,
+                )  # fmt: skip
             except Exception as exc:
                 raise self._fail(d, exc) from exc
 
@@ -401,14 +390,11 @@ class Hydrodynamics:
                 mujoco.mj_jacBody(m, d, jacp, jacr, body)
                 mujoco.mj_jacDot(m, d, jacp_dot, jacr_dot, d.xpos[body], body)
                 rot_t = d.xmat[body].reshape(3, 3).T
-                jac = np.vstack((rot_t @ jacp, rot_t @ jacr))  # body-frame Jacobian, 6 x nv
+                jac = body_jacobian(rot_t, jacp, jacr)
                 qvel = d.qvel
                 nu = jac @ qvel
                 lin, ang = nu[:3], nu[3:]
-                # nu_dot = J qddot + c: c from the moving point and the rotating frame.
-                c_bias = np.concatenate(
-                    (rot_t @ (jacp_dot @ qvel) - np.cross(ang, lin), rot_t @ (jacr_dot @ qvel))
-                )
+                c_bias = velocity_bias(rot_t, jacp_dot, jacr_dot, qvel, nu)
                 full = nu.tolist()
                 tau_d = self._disturbance(d.time, tuple(full[i] for i in index))
                 dist = [0.0] * 6
@@ -439,12 +425,7 @@ class Hydrodynamics:
                 mujoco.mj_fwdActuation(m, d)  # after the hydrodynamics: they may set ctrl
                 mujoco.mj_fullM(m, d, mass)
                 forces = d.qfrc_passive + d.qfrc_applied + d.qfrc_actuator - d.qfrc_bias
-                jac_t_added = jac.T @ added
-                qacc = np.linalg.solve(
-                    mass + jac_t_added @ jac, forces + jac.T @ wrench - jac_t_added @ c_bias
-                )
-                nu_dot = jac @ qacc + c_bias
-                d.qfrc_passive += jac.T @ (wrench - added @ nu_dot)
+                d.qfrc_passive += general_passive(jac, c_bias, wrench, mass, forces, added)
             except Exception as exc:
                 raise self._fail(d, exc) from exc
 
@@ -736,9 +717,9 @@ class Plant:
         """(x, y, psi, u, v, r): eq. (1)'s pose and body-frame velocities."""
         x, y, psi = self._qpos.tolist()
         xd, yd, r = self._qvel.tolist()
-        c, s = math.cos(psi), math.sin(psi)
+        u, v = body_velocity(psi, xd, yd)
         # PlantState(...) without NamedTuple.__new__'s Python frame: read once per step
-        return _new_state(PlantState, (x, y, psi, c * xd + s * yd, -s * xd + c * yd, r))
+        return _new_state(PlantState, (x, y, psi, u, v, r))
 
     def set_input(self, tau_u: float, tau_r: float) -> None:
         """Surge force (N) and yaw moment (N m), held constant over each following step.

@@ -42,15 +42,14 @@ from auv_mj.currents import body_current
 from auv_mj.disturbances import Disturbance
 from auv_mj.dynamics import current_force
 from auv_mj.horizontal6 import HorizontalView
+from auv_mj.limits import SPEED_LIMIT
+from auv_mj.loop_step import StepMetrics, accumulate, clamp, command_ok, loop_row, state_ok
 from auv_mj.outputs import MetricsAccumulator
 from auv_mj.plant import Plant
 from auv_mj.scenario import Scenario
-from auv_mj.signals import SIX_DOF_PANELS, SIX_DOF_SIGNALS, Schema, wrap_angle
+from auv_mj.signals import SIX_DOF_PANELS, SIX_DOF_SIGNALS, Schema
 from auv_mj.trajectories import get_trajectory
 
-SPEED_LIMIT = 50.0  # m/s or rad/s: beyond this the state has run away (REMUS cruises at 1.5)
-INPUT_LIMIT = 1e9  # N, N m: a larger command has run away. MuJoCo 4.0 deadlocks when it warns
-# about a "huge" control (> 1e10) inside a Python callback, so none is ever applied.
 BLOCK_ROWS = 2000  # logged rows per block handed to the sinks
 POLL_STEPS = 100  # stop() is polled at least every this many steps (about 5 ms of wall time)
 
@@ -97,6 +96,8 @@ class RunResult:
     extra: dict = field(default_factory=dict)
     engine: tuple[str, str] = ("python", "python")
     """(loop, hydrodynamics): which of them ran compiled (``native``) or in Python."""
+    engine_reason: str = ""
+    """Why a run that asked for the native engine took the Python loop (one line), or ""."""
 
     @property
     def sim_time(self) -> float:
@@ -176,7 +177,7 @@ def run(
     step_controller, log_controller = controller.step, controller.log
     cstate = controller.initial_state(params)
     limits = scenario.input_limits
-    u_max, r_max = scenario.tau_max
+    caps = scenario.tau_max
 
     names = schema_for(scenario).names
     width = len(names)
@@ -186,9 +187,7 @@ def run(
     kept: list[np.ndarray] | None = [] if keep_columns else None
     buf = np.empty((BLOCK_ROWS, width))
     rows = 0  # rows filled in buf
-    prev_u = prev_r = None
-    over_u = over_r = 0
-    tv_u = tv_r = 0.0
+    acc = StepMetrics()
     status, message = "ok", ""
     report_every = max(1, n_steps // 50)
     poll_every = min(report_every, POLL_STEPS)
@@ -237,24 +236,34 @@ def run(
             status=status,
             message=message,
             wall_time=time.perf_counter() - wall0,
-            limit_time=(over_u * dt, over_r * dt),
-            total_variation=(tv_u, tv_r),
+            limit_time=(acc.over_u * dt, acc.over_r * dt),
+            total_variation=(acc.tv_u, acc.tv_r),
             summary=summary,
             engine=engines,
+            engine_reason=reason,
         )
 
     k = 0
     t = 0.0
-    compiled = None
+    compiled, reason = None, ""
     # a run with a current field has Python hydrodynamics (the compiled handler has no
     # fields), so it takes the Python loop too
-    if scenario.engine == "native" and plant.hydro_engine == "native":
-        from auv_mj.native import loop as native_loop
+    if scenario.engine == "native":
+        if plant.hydro_engine != "native":
+            reason = "the hydrodynamics run in Python (an ocean current, or no compiled code)"
+        else:
+            from auv_mj.native import loop as native_loop
 
-        if native_loop.missing(controller, trajectory, disturbance, plant) is None:
-            compiled = native_loop.build(
-                plant, controller, params, trajectory, disturbance, scenario, width
-            )
+            why = native_loop.missing(controller, trajectory, disturbance, plant)
+            if why is None:
+                compiled = native_loop.build(
+                    plant, controller, params, trajectory, disturbance, scenario, width
+                )
+                reason = compiled.prepare(buf)  # compiles, or says why it does not
+                if reason:
+                    compiled = None
+            else:
+                reason = why
     engines = ("native" if compiled is not None else "python", plant.hydro_engine)
     # MuJoCo's own warnings (printed to stdout and appended to MUJOCO_LOG.TXT in the working
     # folder by default) are collected instead, and the first is quoted if the run diverges
@@ -298,14 +307,14 @@ def run(
                         if stop is not None and k % poll_every == 0 and stop():
                             status, message = "interrupted", f"interrupted at t = {t:.3f} s"
                             break
-                    over_u, over_r, tv_u, tv_r = compiled.accumulated()
+                    acc = compiled.args["acc"]
                 else:  # the Python loop: the reference, and any component
                     for k in range(n_steps):
                         t = k * dt
                         meas = plant.state
                         x, y, psi, u, v, r = meas
                         reset = bad_pos.number + bad_acc.number != warned
-                        if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset:
+                        if not state_ok(u, v, r) or reset:
                             status = "diverged"
                             message = _divergence_message(t, meas, reset)
                             if reset and mj_warnings:
@@ -317,41 +326,25 @@ def run(
                             field.hold(t)
                         command, cstate, info = step_controller(meas, ref, cstate, params, dt)
                         tau_u, tau_r = command
-                        if limits is not None:
-                            tau_u = min(max(tau_u, -limits[0]), limits[0])
-                            tau_r = min(max(tau_r, -limits[1]), limits[1])
-                        if not (abs(tau_u) < INPUT_LIMIT and abs(tau_r) < INPUT_LIMIT):  # also NaN
+                        tau_u, tau_r = clamp(tau_u, tau_r, limits)
+                        if not command_ok(tau_u, tau_r):
                             status = "diverged"
                             message = _runaway_message(t, tau_u, tau_r)
                             break
                         plant.set_input(tau_u, tau_r)
-                        # per-step metrics: time above the limits, total variation (chattering)
-                        if abs(tau_u) > u_max:
-                            over_u += 1
-                        if abs(tau_r) > r_max:
-                            over_r += 1
-                        if prev_u is not None:
-                            tv_u += abs(tau_u - prev_u)
-                            tv_r += abs(tau_r - prev_r)
-                        prev_u, prev_r = tau_u, tau_r
+                        acc = accumulate(acc, tau_u, tau_r, caps)
 
                         if k % log_every == 0:
-                            c, s = math.cos(psi), math.sin(psi)
-                            x_r, y_r = x + ell * c, y + ell * s
-                            psi_d = ref.psi_d
-                            d1, d2, d3 = disturbance(t, (u, v, r))
-                            row = [
-                                t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
-                                math.hypot(x - ref.x, y - ref.y),
-                                math.hypot(x_r - ref.x, y_r - ref.y),
-                                wrap_angle(psi - psi_d), d1, d2, d3,
-                            ]  # fmt: skip
+                            tau_d = disturbance(t, (u, v, r))
+                            row = list(loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d))
                             if field is None:
-                                ctx = LogContext(t, meas, ref, (d1, d2, d3), vehicle)
+                                ctx = LogContext(t, meas, ref, tau_d, vehicle)
                                 row += log_controller(info, params, ctx)
                                 if view_row is not None:
                                     row += view_row()
                             else:  # the current acts as the body-frame force tau_c on top
+                                d1, d2, d3 = tau_d
+                                c, s = math.cos(psi), math.sin(psi)
                                 xd, yd = c * u - s * v, s * u + c * v
                                 uc, vc, ucd, vcd = body_current(
                                     field.sample(t, x, y), c, s, xd, yd, r
@@ -445,26 +438,32 @@ def hydro_engine(scenario: Scenario) -> str:
 
 
 def loop_engine(scenario: Scenario) -> str:
-    """The loop a run of ``scenario`` takes: ``native`` when it asks for the native engine,
-    compiled code can run here and every component has a compiled form (the controller,
-    the trajectory, eq. (40), a planar vehicle or a 6-DOF one flown through
-    :class:`auv_mj.horizontal6.HorizontalView`) and there is no ocean current (the compiled
-    loop does not model currents yet), else ``python``. Such runs hold the GIL only while
-    they set up and summarise, so a sweep runs them on threads."""
+    """The loop a run of ``scenario`` is expected to take: ``native`` when its hydrodynamics
+    are compiled (:func:`hydro_engine`), its vehicle is planar or flown through
+    :class:`auv_mj.horizontal6.HorizontalView`, and its controller's ``step``/``log`` and its
+    trajectory's ``sample`` are plain functions the compiler can try; else ``python``. Whether
+    they compile is found when the run starts (a run whose components do not compile takes
+    the Python loop and says why). Such runs share no Python callback and release the GIL
+    while they step, so a sweep runs them on threads."""
     if hydro_engine(scenario) != "native":
         return "python"
-    from auv_mj.native import loop as native_loop
+    from auv_mj.native import pure
     from auv_mj.plant import planar_vehicle
 
     vehicle = scenario.vehicle_model
+    if scenario.six_dof is None and not planar_vehicle(vehicle.mjcf, vehicle.body):
+        return "python"
     trajectory = get_trajectory(scenario.table["trajectory"])
-    if (
-        scenario.controller_class in native_loop.CONTROLLERS
-        and type(trajectory) in native_loop.TRAJECTORIES
-        and (scenario.six_dof is not None or planar_vehicle(vehicle.mjcf, vehicle.body))
-    ):
-        return "native"
-    return "python"
+    try:
+        for cls, name in (
+            (scenario.controller_class, "step"),
+            (scenario.controller_class, "log"),
+            (type(trajectory), "sample"),
+        ):
+            pure.method(cls, name)
+    except pure.NotCompilable:
+        return "python"
+    return "native"
 
 
 def _divergence_message(t: float, meas, unstable: bool) -> str:

@@ -52,7 +52,7 @@ class Reference(NamedTuple):
         The paper prints ``arctan(y_d'/x_d')``; atan2 keeps the quadrant (the circle of
         trajectory 2 heads in every direction). Wrapped to (-pi, pi]; 0 when at rest.
         """
-        return math.atan2(self.y_dot, self.x_dot)
+        return desired_heading(self)
 
     @property
     def r_d(self) -> float:
@@ -66,6 +66,11 @@ class Reference(NamedTuple):
     def speed(self) -> float:
         """Desired speed |eta_d'|, m/s."""
         return math.hypot(self.x_dot, self.y_dot)
+
+
+def desired_heading(ref: Reference) -> float:
+    """:attr:`Reference.psi_d` as a function (compiled code reads no properties), rad."""
+    return math.atan2(ref.y_dot, ref.x_dot)
 
 
 class Trajectory(ABC):

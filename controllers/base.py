@@ -197,8 +197,8 @@ class Controller:
         raise NotImplementedError
 
     def log(self, info: Any, params: Any, ctx: LogContext) -> Sequence[float]:
-        """The values of :attr:`signals`, in order, at a logged step."""
-        del info, params, ctx
+        """The values of :attr:`signals`, in order, at a logged step (a tuple, for the
+        compiled loop)."""
         return ()
 
     def reference_offset(self, params: Any) -> float:

@@ -93,9 +93,6 @@ class CTState(NamedTuple):
     tau_cr: float = 0.0
 
 
-_new = tuple.__new__  # a NamedTuple from a tuple, without NamedTuple.__new__'s Python frame
-
-
 def initial_state(params: CTParams | None = None) -> CTState:
     """xi(0) = 0, tau_c(0) = 0 as in Tables 1-2 (``params`` accepted for a uniform API)."""
     del params
@@ -156,18 +153,15 @@ def _evaluate(
     tcu_d = -inv_mu * (wx * c + wy * s) / m11  # -g^T w / mu
     tcr_d = -inv_mu * ell * (-wx * s + wy * c) / m33
 
-    info = _new(
-        CTInfo,
-        (
-            (tau_cu, tau_cr),
-            (tau_u, tau_r),
-            (dhx, dhy),
-            (Sx, Sy),
-            (e2x, e2y),
-            (e2dx, e2dy),
-            (x_r, y_r),
-            (xr_dot, yr_dot),
-        ),
+    info = CTInfo(
+        (tau_cu, tau_cr),
+        (tau_u, tau_r),
+        (dhx, dhy),
+        (Sx, Sy),
+        (e2x, e2y),
+        (e2dx, e2dy),
+        (x_r, y_r),
+        (xr_dot, yr_dot),
     )
     return (xi_dx, xi_dy, tcu_d, tcr_d), (tau_u, tau_r), info
 
@@ -203,10 +197,10 @@ def step(
     explicit Euler step of the interconnection), ``new_state = state + dt * derivative``.
     """
     if not dt > 0.0:
-        raise ValueError(f"dt must be > 0, got {dt!r}")
+        raise ValueError("dt must be > 0 (the control period, s)")
     (rx, ry, ru, rr), command, info = _evaluate(meas, ref, state, params, None)
     xi_x, xi_y, tau_cu, tau_cr = state
-    new_state = _new(CTState, (xi_x + dt * rx, xi_y + dt * ry, tau_cu + dt * ru, tau_cr + dt * rr))
+    new_state = CTState(xi_x + dt * rx, xi_y + dt * ry, tau_cu + dt * ru, tau_cr + dt * rr)
     return command, new_state, info
 
 

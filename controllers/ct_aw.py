@@ -24,8 +24,6 @@ from auv_mj.controllers import ct
 from auv_mj.controllers.base import check_params, param
 from auv_mj.controllers.registry import register
 
-_new = tuple.__new__
-
 
 @dataclass(frozen=True)
 class CTAWParams(ct.CTParams):
@@ -57,7 +55,7 @@ def step(meas, ref, state: ct.CTState, params: CTAWParams, dt: float):
         return command, new_state, info  # the CT step, unchanged
     tau_cu = min(max(tau_cu, -bu), bu)
     tau_cr = min(max(tau_cr, -br), br)
-    return command, _new(ct.CTState, (xi_x, xi_y, tau_cu, tau_cr)), info
+    return command, ct.CTState(xi_x, xi_y, tau_cu, tau_cr), info
 
 
 @register

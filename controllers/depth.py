@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from auv_mj.controllers.base import NONNEGATIVE, check_params, param
 
@@ -48,8 +49,31 @@ class DepthParams:
         check_params(self, "six_dof")
 
 
+class AutopilotState(NamedTuple):
+    """The autopilot's own state: the depth-error integral (m s) and the last pitch command
+    theta_d (rad)."""
+
+    integral: float = 0.0
+    theta_d: float = 0.0
+
+
+def autopilot_step(
+    z: float, theta: float, q: float, dt: float, p: DepthParams, state: AutopilotState
+) -> tuple[float, AutopilotState]:
+    """(the stern-plane command rad, the new state) at depth ``z`` (m), pitch ``theta``
+    (rad), pitch rate ``q`` (rad/s); the integral advances by ``dt`` (s) unless the pitch
+    command is clamped (anti-windup)."""
+    error = z - p.depth
+    integral = state.integral
+    raw = p.k_z * error + p.k_iz * integral
+    theta_d = min(max(raw, -p.theta_max), p.theta_max)
+    if raw == theta_d:  # not clamped: integrate (anti-windup)
+        integral += error * dt
+    return p.k_theta * (theta - theta_d) + p.k_q * q, AutopilotState(integral, theta_d)
+
+
 class DepthAutopilot:
-    """The two loops with their integrator; :meth:`step` once per control step."""
+    """:func:`autopilot_step` with its state kept: :meth:`step` once per control step."""
 
     def __init__(self, params: DepthParams):
         self.params = params
@@ -61,15 +85,12 @@ class DepthAutopilot:
         self.theta_d = 0.0
 
     def step(self, z: float, theta: float, q: float, dt: float) -> float:
-        """The stern-plane command (rad) at depth ``z`` (m), pitch ``theta`` (rad), pitch
-        rate ``q`` (rad/s); advances the integral by ``dt`` (s)."""
-        p = self.params
-        error = z - p.depth
-        raw = p.k_z * error + p.k_iz * self.integral
-        self.theta_d = min(max(raw, -p.theta_max), p.theta_max)
-        if raw == self.theta_d:  # not clamped: integrate (anti-windup)
-            self.integral += error * dt
-        return p.k_theta * (theta - self.theta_d) + p.k_q * q
+        """The stern-plane command (rad); advances the integral by ``dt`` (s)."""
+        state = AutopilotState(self.integral, self.theta_d)
+        command, (self.integral, self.theta_d) = autopilot_step(
+            z, theta, q, dt, self.params, state
+        )
+        return command
 
 
 class FinAllocation:
@@ -94,6 +115,15 @@ class DirectAllocation:
 
 
 ALLOCATIONS = {cls.name: cls for cls in (FinAllocation, DirectAllocation)}
+
+NO_WRENCH = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def ideal_wrench(ideal) -> tuple[float, float, float, float, float, float]:
+    """An allocation's ideal body wrench, the zero wrench for None."""
+    if ideal is None:
+        return NO_WRENCH
+    return ideal
 """``six_dof.allocation`` -> how the horizontal command reaches the 6-DOF vehicle."""
 
 

@@ -11,7 +11,7 @@ import math
 
 def _check_limit(tau_max: float) -> None:
     if not tau_max > 0.0:  # also rejects NaN
-        raise ValueError(f"tau_max must be > 0, got {tau_max!r}")
+        raise ValueError("tau_max must be > 0 (a saturation limit, N or N m)")
 
 
 def sigma(tau_c: float, tau_max: float) -> float:

@@ -298,7 +298,7 @@ def step(
     """One control period ``dt`` (s), measurement held: command from the state at t, then the
     integrals advance by forward Euler. Returns ``(command, new_state, info)``."""
     if not dt > 0.0:
-        raise ValueError(f"dt must be > 0, got {dt!r}")
+        raise ValueError("dt must be > 0 (the control period, s)")
     info = _evaluate(meas, ref, state, params)
     new_state = SMCState(state.int_eu + dt * info.e_u, state.int_ev + dt * info.e_v)
     return info.tau, new_state, info

@@ -135,9 +135,6 @@ class Transformed(NamedTuple):
     sin_psi: float
 
 
-_new_transformed = tuple.__new__
-
-
 def transform(meas: Sequence[float], ell: float, p: VehicleParams) -> Transformed:
     """eqs. (6), (7), (9), (11)-(13) for ``meas = (x, y, psi, u, v, r)`` in one pass."""
     x, y, psi, u, v, r = meas
@@ -145,16 +142,13 @@ def transform(meas: Sequence[float], ell: float, p: VehicleParams) -> Transforme
     fu, fv, fr = f_uvr(u, v, r, p)
     w = fv + ell * fr  # eqs. (11)-(12)
     q = v * r + ell * r * r  # eq. (9)
-    return _new_transformed(  # Transformed(...) without NamedTuple.__new__'s Python frame
-        Transformed,
-        (
-            x + ell * c,  # eq. (6)
-            y + ell * s,
-            u * c - v * s - ell * r * s,  # eq. (7)
-            u * s + v * c + ell * r * c,
-            (fu * c - w * s) - (u * r * s + q * c),  # eq. (13): F_x - f_x
-            (fu * s + w * c) + (u * r * c - q * s),  # F_y + f_y
-            c,
-            s,
-        ),
+    return Transformed(
+        x + ell * c,  # eq. (6)
+        y + ell * s,
+        u * c - v * s - ell * r * s,  # eq. (7)
+        u * s + v * c + ell * r * c,
+        (fu * c - w * s) - (u * r * s + q * c),  # eq. (13): F_x - f_x
+        (fu * s + w * c) + (u * r * c - q * s),  # F_y + f_y
+        c,
+        s,
     )

@@ -311,9 +311,8 @@ class LosPid(Controller):
 
     def step(self, meas, ref, state, params, dt):
         if not dt > 0.0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+            raise ValueError("dt must be > 0 (the control period, s)")
         return los_step(meas, ref, state, params, dt)
 
     def log(self, info: LosPidInfo, params: LosPidParams, ctx: LogContext) -> LosPidInfo:
-        del params, ctx
         return info

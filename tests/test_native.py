@@ -24,26 +24,29 @@ import threading
 import mujoco
 import numpy as np
 import pytest
-from auv_mj.controllers import ct, smc
+from auv_mj.controllers import ct
 from helpers import builtin
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auv_mj import callbacks, native, simulation
-from auv_mj.disturbances import Disturbance, DisturbanceParams
+from auv_mj.disturbances import Disturbance, DisturbanceParams, noise_index
 from auv_mj.dynamics import f_uvr
 from auv_mj.hydro import planar_force
 from auv_mj.params import REMUS100
 from auv_mj.plant import Plant
 from auv_mj.scenario import ScenarioError, builtin_names, load
 from auv_mj.signals import wrap_angle
-from auv_mj.trajectories import TRAJECTORIES, LineThenCircle, Sinusoid
+from auv_mj.trajectories import TRAJECTORIES, Sinusoid
 
 pytestmark = pytest.mark.skipif(native.problem() is not None, reason=str(native.problem()))
 
 if native.problem() is None:
+    import numba
+
     from auv_mj.native import kernels
     from auv_mj.native import loop as native_loop
+    from auv_mj.native import pure as native_pure
 
 EXAMPLES = 2000
 speed = st.floats(-5.0, 5.0, allow_nan=False)
@@ -85,109 +88,11 @@ def test_eq40_kernel_equals_the_disturbance(t, f, seed, noise):
     dist = _DISTURBANCES[key]
     params = dist.params
     dist.hold(t)
-    k = kernels.noise_row(t, params.noise_sample_time, dist.samples.shape[0] - 1)
+    k = noise_index(t, params.noise_sample_time, dist.samples.shape[0] - 1)
     n1, n2, n3 = dist.samples[k]
     assert (n1, n2, n3) == dist.noise_at(t)
     dp = kernels.pack_disturbance(params)
     assert kernels.eq40(t, *f, dp, n1, n2, n3) == dist.of_f(t, *f)
-
-
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(time_, gain, gain, st.floats(0.001, 0.5), angle)
-def test_trajectory_kernels_equal_python(t, a, b, w, phase):
-    for tr in (
-        *TRAJECTORIES.values(),
-        Sinusoid(vx=b / 10, amplitude=a, omega=w, phase=phase),
-        LineThenCircle(line_speed=b / 10, radius=a, omega=w, phase=phase, t_switch=a),
-    ):
-        form = native_loop.TRAJECTORIES[type(tr)]
-        assert kernels.sample(form.kind, t, form.pack(tr)) == tuple(tr.sample(t))
-
-
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(st.floats(-1e6, 1e6, allow_nan=False))
-def test_wrap_angle_kernel_equals_python(a):
-    assert native_loop.wrap_angle(a) == wrap_angle(a)
-    assert native_loop.wrap_angle(math.pi) == wrap_angle(-math.pi) == math.pi
-
-
-ct_params = st.builds(
-    lambda g, ell, mu, tu, tr, p: ct.CASE1.replace(
-        K1=g, K2=g / 100, K3=g * 10, l=ell, mu=mu, tau_u_max=tu, tau_r_max=tr, vehicle=p
-    ),
-    gain, st.floats(0.05, 1.0), st.floats(1e-3, 1.0), gain, gain, vehicle_,
-)  # fmt: skip
-ct_state = st.tuples(force, force, force, force)
-
-
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(meas_, ref_, ct_state, ct_params, st.tuples(force, force, force), vehicle_)
-def test_ct_kernel_equals_the_ct_step(meas, ref, state, params, tau_d, plant_vehicle):
-    from auv_mj.trajectories import Reference
-
-    reference = Reference(*ref)
-    command, new_state, info = ct.step(meas, reference, ct.CTState(*state), params, 0.005)
-    logged = ct.CT().log(info, params, _context(meas, reference, tau_d, plant_vehicle))
-    s = np.array(state)
-    log = np.zeros(kernels.LOG_SIZE)
-    pv = kernels.pack_vehicle(plant_vehicle)
-    got = kernels.control(kernels.CT, meas, ref, s, kernels.pack_ct(params), 0.005, log, pv, tau_d)
-    assert got == command
-    assert tuple(s) == tuple(new_state)
-    assert tuple(log[:6]) == logged
-
-
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(meas_, ref_, ct_state, ct_params, st.floats(0.5, 4.0), st.tuples(force, force, force))
-def test_ct_aw_kernel_equals_the_ct_aw_step(meas, ref, state, params, band, tau_d):
-    from auv_mj.controllers import ct_aw
-
-    from auv_mj.trajectories import Reference
-
-    fields = {f: getattr(params, f) for f in ("l", "K1", "K2", "K3", "mu", "vehicle")}
-    params = ct_aw.CTAWParams(
-        **fields, tau_u_max=params.tau_u_max, tau_r_max=params.tau_r_max, aw_band=band
-    )
-    command, new_state, _ = ct_aw.step(meas, Reference(*ref), ct.CTState(*state), params, 0.005)
-    s = np.array(state)
-    log = np.zeros(kernels.LOG_SIZE)
-    cp = kernels.pack_ct_aw(params)
-    pv = kernels.pack_vehicle(params.vehicle)
-    assert kernels.control(kernels.CT_AW, meas, ref, s, cp, 0.005, log, pv, tau_d) == command
-    assert tuple(s) == tuple(new_state)
-
-
-smc_params = st.builds(
-    lambda g, w, bl, lim, p: smc.CASE2.replace(
-        kx=g / 10, ky=g / 20, k1=g, k2=g / 2, W1=w, W2=w, boundary_layer=bl,
-        tau_u_max=lim, tau_r_max=lim, vehicle=p,
-    ),
-    gain, st.floats(0.0, 2.0), st.sampled_from([0.0, 0.05, 1.0]),
-    st.sampled_from([None, 30.0]), vehicle_,
-)  # fmt: skip
-
-
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(meas_, ref_, st.tuples(force, force), smc_params)
-def test_smc_kernel_equals_the_smc_step(meas, ref, state, params):
-    from auv_mj.trajectories import Reference
-
-    reference = Reference(*ref)
-    command, new_state, info = smc.step(meas, reference, smc.SMCState(*state), params, 0.005)
-    s = np.array(state)
-    log = np.zeros(kernels.LOG_SIZE)
-    cp = kernels.pack_smc(params)
-    pv = kernels.pack_vehicle(params.vehicle)
-    got = kernels.control(kernels.SMC, meas, ref, s, cp, 0.005, log, pv, (0.0, 0.0, 0.0))
-    assert got == command
-    assert tuple(s) == tuple(new_state)
-    assert tuple(log[:2]) == (info.S1, info.S2)
-
-
-def _context(meas, ref, tau_d, vehicle):
-    from auv_mj.controllers.base import LogContext
-
-    return LogContext(0.0, meas, ref, tau_d, vehicle)
 
 
 # --- the compiled callback against the Python handler ------------------------------------------
@@ -372,6 +277,7 @@ def test_every_builtin_scenario_is_identical_on_both_engines(name):
     expected = simulation.loop_engine(sc)
     assert expected == ("python" if sc.has_current else "native")
     assert compiled.engine[0] == expected
+    assert (compiled.engine_reason == "") == (expected == "native")
     if sc.six_dof is None:
         _assert_same(python, compiled)
     else:
@@ -439,7 +345,10 @@ def test_stop_and_blocks_fall_on_the_same_steps(name, log_interval):
     assert sizes[0] == sizes[1] and sizes[0][0] == simulation.BLOCK_ROWS
 
 
-def test_a_python_controller_gets_the_compiled_hydrodynamics(tmp_path):
+def test_a_users_controller_runs_compiled_and_writes_the_same_bytes():
+    """examples/los_pid.py, a controller outside the package, registered by nothing but its
+    import path, takes the compiled loop (its own functions compiled as written) and agrees
+    with the Python engine bit for bit."""
     from pathlib import Path
 
     example = Path(__file__).parents[1] / "examples" / "los_pid.toml"
@@ -447,8 +356,64 @@ def test_a_python_controller_gets_the_compiled_hydrodynamics(tmp_path):
         simulation.run(load(example, [("simulation.engine", e), ("t_end", 30.0)]))
         for e in ("python", "native")
     ]
-    assert runs[1].engine == ("python", "native")
+    assert runs[1].engine == ("native", "native") and runs[1].engine_reason == ""
     _assert_same(*runs)
+
+
+class RatioStep(ct.CT):
+    """CT whose step calls a float method numba does not have: outside the compiled subset."""
+
+    kind = "ct_ratio"
+
+    def step(self, meas, ref, state, params, dt):
+        numerator, denominator = dt.as_integer_ratio()
+        return ct.step(meas, ref, state, params, numerator / denominator)
+
+
+def test_the_compiled_loop_runs_the_components_own_functions(monkeypatch):
+    """No twin: the compiled driver of Case 1 calls ct.step, CT.log and Sinusoid.sample
+    themselves (the function objects of the pure modules), and a controller whose step is
+    outside the compiled subset runs the Python loop with the compiler's reason."""
+    from auv_mj.controllers.ct import CT
+
+    sc = builtin("case1", ("t_end", 1.0))
+    plant = Plant.load(sc.vehicle, vehicle=sc.vehicle_model, timestep=sc.timestep, engine="native")
+    dist = Disturbance(sc.disturbance, plant.params, sc.t_end)
+    trajectory = TRAJECTORIES["trajectory1"]
+    compiled = native_loop.build(plant, CT(), sc.controller_params(), trajectory, dist, sc, 23)
+    step, log, sample = (call.__closure__[0].cell_contents for call in compiled._components)
+    assert (step, log, sample) == (ct.step, CT.log, Sinusoid.sample)
+    assert step is ct.step and log is CT.log and sample is Sinusoid.sample
+
+    from auv_mj.controllers import registry
+
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    registry.register(RatioStep)
+    result = simulation.run(builtin("case1", ("controller.kind", "ct_ratio"), ("t_end", 2.0)))
+    assert result.engine == ("python", "native") and result.status == "ok"
+    reason = result.engine_reason
+    assert reason.startswith("not compiled: ") and "as_integer_ratio" in reason
+    assert "\n" not in result.engine_reason
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(st.floats(-1e6, 1e6, allow_nan=False))
+def test_math_remainder_compiles_to_cs_exact_remainder(a):
+    """wrap_angle (signals) compiled: math.remainder becomes C99's remainder(), the IEEE
+    remainder CPython computes, so headings wrap to the same bits on both engines."""
+    native_pure.register(wrap_angle)
+    compiled = _compiled_wrap_angle()
+    assert compiled(a) == wrap_angle(a)
+    assert compiled(math.pi) == compiled(-math.pi) == math.pi
+
+
+_WRAP: list = []
+
+
+def _compiled_wrap_angle():
+    if not _WRAP:
+        _WRAP.append(numba.njit(lambda a: wrap_angle(a)))
+    return _WRAP[0]
 
 
 def test_runs_on_threads_agree_with_runs_one_after_another():
@@ -695,49 +660,16 @@ def _depth_params():
     return DepthParams
 
 
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(
-    st.floats(-20.0, 80.0), angle, rate, st.floats(-100.0, 100.0), st.floats(-1.0, 1.0), depth_,
-    st.sampled_from([0.005, 0.01]),
-)  # fmt: skip
-def test_depth_autopilot_kernel_equals_the_autopilot(z, theta, q, integral, theta_d, params, dt):
-    from auv_mj.controllers.depth import DepthAutopilot
-
-    pilot = DepthAutopilot(params)
-    pilot.integral, pilot.theta_d = integral, theta_d
-    expected = pilot.step(z, theta, q, dt)
-    state = np.array([integral, theta_d])
-    got = kernels.depth_step(z, theta, q, dt, kernels.pack_depth(params), state)
-    assert got == expected
-    assert tuple(state) == (pilot.integral, pilot.theta_d)
-
-
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(
-    force, force, st.one_of(speed, st.sampled_from([0.0, -0.0, 1e-9])), six_,
-    st.floats(0.01, 1.0), st.sampled_from(["fins", "direct"]),
-)  # fmt: skip
-def test_allocation_kernels_equal_the_allocations(tau_u, tau_r, u, six, u_min, name):
-    from auv_mj.controllers.depth import ALLOCATIONS, propeller_rpm, rudder_angle
-
-    allocation = ALLOCATIONS[name]()
-    rpm, delta, ideal = allocation.apply(tau_u, tau_r, u, six, u_min)
-    wrench = (0.0,) * 6 if ideal is None else ideal
-    sp = kernels.pack_six_dof(six)
-    kind = native_loop.ALLOCATIONS[type(allocation)]
-    assert kernels.allocate(kind, tau_u, tau_r, u, sp, u_min) == (rpm, delta, wrench[0], wrench[5])
-    assert wrench[1:5] == (0.0,) * 4  # what advance6 writes as the ideal wrench's middle
-    assert kernels.propeller_rpm6(tau_u, sp) == propeller_rpm(tau_u, six)
-    assert kernels.rudder_angle6(tau_r, u, sp, u_min) == rudder_angle(tau_r, u, six, u_min)
-
-
 def test_the_compiled_state_read_equals_state6():
-    """advance6's state read (loop.state6) against SixDofPlant.state6 at random poses: the
-    Euler angles come from the same mju_quat2Mat and agree exactly, the body velocity (R^T
-    qvel against the Python body Jacobian) to rounding."""
+    """The 6-DOF driver's state read (loop._state6, compiled) against SixDofPlant.state6 at
+    random poses: the Euler angles come from the same mju_quat2Mat and rotation_to_euler and
+    agree exactly, the body velocity (R^T qvel against the Python body Jacobian) to
+    rounding."""
     plant = _six_dof("python")
     rng = np.random.default_rng(17)
     work = np.zeros(native_loop.WORK_SIZE)
+    native_pure.register(native_loop._state6)
+    state6 = numba.njit(native_loop._state6)
     for k in range(500):
         qpos = np.concatenate((rng.normal(size=3) * 50, rng.normal(size=4)))
         qpos[3:] /= np.linalg.norm(qpos[3:])
@@ -746,7 +678,7 @@ def test_the_compiled_state_read_equals_state6():
         plant.data.qpos[:] = qpos
         plant.data.qvel[:] = rng.normal(size=6) * (2.0, 0.5, 0.5, 0.5, 0.5, 0.5)
         s = plant.state6
-        got = native_loop.state6(plant.data.qpos, plant.data.qvel, work)
+        got = state6(plant.data.qpos, plant.data.qvel, work)
         assert got[:6] == (s.x, s.y, s.z, s.phi, s.theta, s.psi)
         np.testing.assert_allclose(got[6:], (s.u, s.v, s.w, s.p, s.q, s.r), rtol=0, atol=1e-14)
 

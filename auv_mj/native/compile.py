@@ -38,7 +38,8 @@ ffi.load_library()
 
 NATIVE = Path(__file__).resolve().parent
 """The package whose sources stamp the cache (``auv_mj/native``)."""
-_OPTIONS = {"nogil": True, "error_model": "numpy"}
+OPTIONS = {"nogil": True, "error_model": "numpy"}
+"""How everything compiles: nopython, the GIL released, numpy's error model."""
 
 
 def tree_stamp(folder: Path, extra: Iterable[object] = ()) -> str:
@@ -70,19 +71,19 @@ class TreeCache(FunctionCache):
 
 
 def cached_jit(stamp: str) -> tuple[Callable, Callable]:
-    """(jit, cfunc): decorators compiling with :data:`_OPTIONS` and caching under ``stamp``
+    """(jit, cfunc): decorators compiling with :data:`OPTIONS` and caching under ``stamp``
     (:class:`TreeCache`); ``cfunc(sig)(f)`` compiles ``f`` at once, as ``numba.cfunc`` does."""
     cache = type("TreeCache", (TreeCache,), {"stamp": stamp})
 
     def jit(f):
-        dispatcher = numba.njit(**_OPTIONS)(f)
+        dispatcher = numba.njit(**OPTIONS)(f)
         dispatcher._cache = cache(f)  # what enable_caching() sets, with the tree's stamp
         return dispatcher
 
     def cfunc(sig):
         def wrap(f):
             signature = sigutils.normalize_signature(sig)
-            compiled = CFunc(f, signature, locals={}, options=dict(_OPTIONS))
+            compiled = CFunc(f, signature, locals={}, options=dict(OPTIONS))
             compiled._cache = cache(f)
             compiled.compile()
             return compiled
@@ -106,6 +107,8 @@ mj_jacDot = types.ExternalFunction("mj_jacDot", types.void(_vp, _vp, _vp, _vp, _
 mj_fullM = types.ExternalFunction("mj_fullM", types.void(_vp, _vp, _vp))
 mju_quat2Mat = types.ExternalFunction("mju_quat2Mat", types.void(_vp, _vp))
 mju_normalize4 = types.ExternalFunction("mju_normalize4", types.float64(_vp))
+# C99's remainder() is the exact IEEE remainder, as Python's math.remainder
+c_remainder = types.ExternalFunction("remainder", types.float64(types.float64, types.float64))
 
 _OFFSETS = ffi.offsets()
 TIME_OFFSET = _OFFSETS["time"]
