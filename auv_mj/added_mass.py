@@ -13,13 +13,14 @@ the compiled ones of :mod:`auv_mj.native.hydro` compiled (:mod:`auv_mj.native.pu
 - :func:`planar_f`, :func:`planar_passive`: the planar hull (slide x, slide y, hinge z at the
   body origin), in closed form: M is diagonal there, so nu_dot = f + M^-1 (F_b + tau_d),
   with f the f_u, f_v, f_r of eq. (3).
-- :func:`general_passive`: any joint tree, through the body Jacobian J (nu = J qvel,
-  nu_dot = J qacc + c): (M + J^T M_A J) qacc = F_o + J^T w - J^T M_A c, a full M_A allowed.
+- :func:`body_kinematics`, :func:`general_passive`: any joint tree, through the body
+  Jacobian J (nu = J qvel, nu_dot = J qacc + c): (M + J^T M_A J) qacc = F_o + J^T w -
+  J^T M_A c, a full M_A allowed, solved by :func:`solve` (Gaussian elimination with
+  partial pivoting). Written over flat sequences (Python lists, or arrays when compiled)
+  in plain loops, so one source serves both engines.
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 
 def planar_f(h, u: float, v: float, r: float, m_lin: float, inv) -> tuple[float, float, float]:
@@ -54,26 +55,115 @@ def planar_passive(c: float, s: float, passive, applied, actuator, h, f, tau_d, 
     return p0 + c * bx - s * by, p1 + s * bx + c * by, p2 + hn + d3 - a6 * r_dot
 
 
-def body_jacobian(rot_t, jacp, jacr):
-    """The body-frame Jacobian [R^T jacp; R^T jacr] (6 x nv) from MuJoCo's world-frame
-    ``jacp``, ``jacr`` (3 x nv) and ``rot_t`` = R^T (world to body)."""
-    return np.vstack((rot_t @ jacp, rot_t @ jacr))
+def body_kinematics(nv: int, rot, jacp, jacr, jacp_dot, jacr_dot, qvel):
+    """(J, nu, c) of a body from MuJoCo's world-frame Jacobians ``jacp``, ``jacr`` and their
+    rates (3 x ``nv``, row-major, flat), its body-to-world rotation ``rot`` (3 x 3, flat) and
+    ``qvel``: the body-frame Jacobian J = [R^T jacp; R^T jacr] (6 x nv, flat), nu = J qvel,
+    and c of nu_dot = J qacc + c (the Jacobian's rate along qvel, less omega x v_lin)."""
+    wp, wr = [0.0] * 3, [0.0] * 3
+    for i in range(3):
+        for j in range(nv):
+            wp[i] += jacp_dot[i * nv + j] * qvel[j]
+            wr[i] += jacr_dot[i * nv + j] * qvel[j]
+    jac = [0.0] * (6 * nv)
+    for i in range(3):
+        for j in range(nv):
+            sp = 0.0
+            sr = 0.0
+            for k in range(3):
+                sp += rot[k * 3 + i] * jacp[k * nv + j]
+                sr += rot[k * 3 + i] * jacr[k * nv + j]
+            jac[i * nv + j] = sp
+            jac[(i + 3) * nv + j] = sr
+    nu = [0.0] * 6
+    for i in range(6):
+        for j in range(nv):
+            nu[i] += jac[i * nv + j] * qvel[j]
+    c = [0.0] * 6
+    for i in range(3):
+        for k in range(3):
+            c[i] += rot[k * 3 + i] * wp[k]
+            c[i + 3] += rot[k * 3 + i] * wr[k]
+    c[0] -= nu[4] * nu[2] - nu[5] * nu[1]
+    c[1] -= nu[5] * nu[0] - nu[3] * nu[2]
+    c[2] -= nu[3] * nu[1] - nu[4] * nu[0]
+    return jac, nu, c
 
 
-def velocity_bias(rot_t, jacp_dot, jacr_dot, qvel, nu):
-    """c of nu_dot = J qacc + c: the rate of the Jacobian along qvel, less omega x v_lin
-    (the moving point in a rotating frame)."""
-    lin, ang = nu[:3], nu[3:]
-    return np.concatenate(
-        (rot_t @ (jacp_dot @ qvel) - np.cross(ang, lin), rot_t @ (jacr_dot @ qvel))
-    )
+def solve(a, b, n: int) -> None:
+    """x with A x = b for the n x n row-major ``a`` (overwritten) and ``b`` (overwritten with
+    x): Gaussian elimination with partial pivoting."""
+    for col in range(n):
+        pivot = col
+        for row in range(col + 1, n):
+            if abs(a[row * n + col]) > abs(a[pivot * n + col]):
+                pivot = row
+        if pivot != col:
+            for j in range(n):
+                a[col * n + j], a[pivot * n + j] = a[pivot * n + j], a[col * n + j]
+            b[col], b[pivot] = b[pivot], b[col]
+        inv = 1.0 / a[col * n + col]
+        for row in range(col + 1, n):
+            f = a[row * n + col] * inv
+            if f != 0.0:
+                for j in range(col, n):
+                    a[row * n + j] -= f * a[col * n + j]
+                b[row] -= f * b[col]
+    for row in range(n - 1, -1, -1):
+        acc = b[row]
+        for j in range(row + 1, n):
+            acc -= a[row * n + j] * b[j]
+        b[row] = acc / a[row * n + row]
 
 
-def general_passive(jac, c_bias, wrench, mass, forces, added):
-    """The generalized force J^T (w - M_A nu_dot) to add to ``qfrc_passive``: ``wrench`` w
-    is the body-frame hydrodynamic wrench, ``mass`` MuJoCo's joint-space M, ``forces``
-    F_o = passive + applied + actuator - bias, ``added`` the 6 x 6 M_A."""
-    jac_t_added = jac.T @ added
-    qacc = np.linalg.solve(mass + jac_t_added @ jac, forces + jac.T @ wrench - jac_t_added @ c_bias)
-    nu_dot = jac @ qacc + c_bias
-    return jac.T @ (wrench - added @ nu_dot)
+def general_passive(nv: int, jac, c, wrench, mass, forces, added):
+    """The generalized force J^T (w - M_A nu_dot) to add to ``qfrc_passive`` (nv values):
+    ``jac``, ``c`` from :func:`body_kinematics`, ``wrench`` w the body-frame hydrodynamic
+    wrench (6), ``mass`` MuJoCo's joint-space M (nv x nv, flat), ``forces`` F_o = passive +
+    applied + actuator - bias (nv), ``added`` M_A (6 x 6, flat; its zero entries skipped)."""
+    jta = [0.0] * (nv * 6)  # J^T M_A, nv x 6
+    for i in range(6):
+        for k in range(6):
+            a_ik = added[i * 6 + k]
+            if a_ik != 0.0:
+                for j in range(nv):
+                    jta[j * 6 + k] += jac[i * nv + j] * a_ik
+    rhs = [0.0] * nv  # F_o + J^T w - J^T M_A c
+    for j in range(nv):
+        jw = 0.0
+        jc = 0.0
+        for i in range(6):
+            jw += jac[i * nv + j] * wrench[i]
+            jc += jta[j * 6 + i] * c[i]
+        rhs[j] = (forces[j] + jw) - jc
+    lhs = [0.0] * (nv * nv)  # M + J^T M_A J
+    for a in range(nv):
+        for b in range(nv):
+            acc = 0.0
+            for k in range(6):
+                acc += jta[a * 6 + k] * jac[k * nv + b]
+            lhs[a * nv + b] = mass[a * nv + b] + acc
+    solve(lhs, rhs, nv)  # rhs is qacc now
+    w = [0.0] * 6  # w - M_A nu_dot, nu_dot = J qacc + c
+    for i in range(6):
+        w[i] = wrench[i]
+    nu_dot = [0.0] * 6
+    for i in range(6):
+        acc = 0.0
+        for j in range(nv):
+            acc += jac[i * nv + j] * rhs[j]
+        nu_dot[i] = acc + c[i]
+    for i in range(6):
+        acc = 0.0
+        for k in range(6):
+            a_ik = added[i * 6 + k]
+            if a_ik != 0.0:
+                acc += a_ik * nu_dot[k]
+        w[i] -= acc
+    out = [0.0] * nv
+    for j in range(nv):
+        acc = 0.0
+        for i in range(6):
+            acc += jac[i * nv + j] * w[i]
+        out[j] = acc
+    return out

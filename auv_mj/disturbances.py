@@ -24,6 +24,7 @@ so the same seed gives the same noise whatever the timestep.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -163,3 +164,27 @@ def noise_index(t: float, ts: float, last: int) -> int:
     """The noise sample held at time t (s): floor(t / Ts), within the drawn samples 0..last."""
     k = min(math.floor(t / ts + 1e-9), last)
     return max(k, 0)
+
+
+class PlanarDisturbance:
+    """A planar tau_d(t, (u, v, r)) -> (X, Y, N) as the 6-DOF vehicle's disturbance
+    tau_d(t, nu) = (X, Y, 0, 0, 0, N) at nu's (u, v, r). When :attr:`planar` is eq. (40)'s
+    :class:`Disturbance`, the compiled general handler evaluates it itself
+    (:meth:`auv_mj.native.hydro.Context.set_eq40`: f of eq. (3) on the disturbance's vehicle,
+    the noise it latches)."""
+
+    __slots__ = ("planar",)
+
+    def __init__(self, planar) -> None:
+        self.planar = planar
+
+    def __call__(self, t: float, nu: Sequence[float]) -> tuple[float, ...]:
+        d1, d2, d3 = self.planar(t, (nu[0], nu[1], nu[5]))
+        return (d1, d2, 0.0, 0.0, 0.0, d3)
+
+    def latch_into(self, sink) -> None:
+        """The planar disturbance's held noise to ``sink`` too (see
+        :meth:`auv_mj.disturbances.Disturbance.latch_into`), if it latches any."""
+        latch = getattr(self.planar, "latch_into", None)
+        if latch is not None:
+            latch(sink)

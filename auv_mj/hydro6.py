@@ -21,15 +21,25 @@ from auv_mj.params6 import SixDofParams
 Wrench = tuple[float, float, float, float, float, float]
 
 
-def added_mass_wrench(nu: Wrench, terms) -> Wrench:
+def _momentum(row, nu: Wrench) -> float:
+    """(M_A nu)_i for M_A's row i: its non-zero entries times nu, summed left to right."""
+    acc = 0.0
+    for j in range(6):
+        if row[j] != 0.0:
+            acc += row[j] * nu[j]
+    return acc
+
+
+def added_mass_wrench(nu: Wrench, rows) -> Wrench:
     """The ideal-fluid (Kirchhoff) force of a symmetric added mass M_A on a body moving at
-    nu = (v_lin, omega), apart from -M_A nu_dot; ``terms`` are M_A's non-zero entries by row
-    (:attr:`auv_mj.params6.SixDofParams.added_mass_terms`). With p = M_A nu,
+    nu = (v_lin, omega), apart from -M_A nu_dot; ``rows`` is M_A by rows
+    (:attr:`auv_mj.params6.SixDofParams.added_mass_rows`). With p = M_A nu,
     F = -omega x p_lin and M = -(v_lin x p_lin + omega x p_ang) (Fossen 2021, eq. (6.43)
     as -C_A(nu) nu). Workless (nu . wrench = 0); with Prestero's M_A it is his added-mass
     cross terms X_wq = Z_wdot, Y_ura = X_udot, N_uva = -(X_udot - Y_vdot), ... (docs/6dof.md)."""
     u, v, w, p, q, r = nu
-    pu, pv, pw, pp, pq, pr = (sum(m * nu[j] for j, m in row) for row in terms)
+    pu, pv, pw = _momentum(rows[0], nu), _momentum(rows[1], nu), _momentum(rows[2], nu)
+    pp, pq, pr = _momentum(rows[3], nu), _momentum(rows[4], nu), _momentum(rows[5], nu)
     return (
         -(q * pw - r * pv),
         -(r * pu - p * pw),
@@ -83,7 +93,7 @@ def body_wrench(nu_r: Wrench, delta_r: float, delta_s: float, n: float, c: SixDo
     """Every hydrodynamic body-frame force at the water-relative velocity ``nu_r`` with fin
     angles ``delta_r``, ``delta_s`` (rad) and propeller speed ``n`` (rpm), apart from the
     added-mass acceleration term -M_A nu_dot and the hydrostatics."""
-    a = added_mass_wrench(nu_r, c.added_mass_terms)
+    a = added_mass_wrench(nu_r, c.added_mass_rows)
     d = damping_wrench(nu_r, c)
     f = fin_wrench(nu_r, delta_r, delta_s, c)
     thrust, torque = propeller(n, c)

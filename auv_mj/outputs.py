@@ -31,7 +31,7 @@ import numpy as np
 from auv_mj.textio import write_atomic
 
 if TYPE_CHECKING:
-    from auv_mj.simulation import RunResult
+    from auv_mj.results import RunResult
 
 METRICS_WINDOW = 100.0  # s: the "last 100 s" over which steady-state errors are averaged
 SETTLED_BELOW = 0.1  # m: eta_e2 settling threshold

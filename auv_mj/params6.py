@@ -163,13 +163,11 @@ class SixDofParams:
         return ma
 
     @cached_property
-    def added_mass_terms(self) -> tuple[tuple[tuple[int, float], ...], ...]:
-        """M_A's non-zero entries by row, ((j, M_A[i, j]), ...) in column order: the sums of
-        the Kirchhoff momentum p = M_A nu (:func:`auv_mj.hydro6.added_mass_wrench`, once per
-        integrator stage), without indexing the array."""
-        return tuple(
-            tuple((j, float(x)) for j, x in enumerate(row) if x != 0.0) for row in self.added_mass
-        )
+    def added_mass_rows(self) -> tuple[tuple[float, ...], ...]:
+        """M_A as 6 rows of 6 floats: what the Kirchhoff momentum p = M_A nu reads
+        (:func:`auv_mj.hydro6.added_mass_wrench`, once per integrator stage) without
+        indexing the array."""
+        return tuple(tuple(float(x) for x in row) for row in self.added_mass)
 
     @cached_property
     def inertia_cg(self) -> np.ndarray:

@@ -33,14 +33,10 @@ import mujoco
 import numpy as np
 
 from auv_mj import callbacks, hydro6, vehicles
-from auv_mj.added_mass import (
-    body_jacobian,
-    general_passive,
-    planar_f,
-    planar_passive,
-    velocity_bias,
-)
+from auv_mj.added_mass import body_kinematics, general_passive, planar_f, planar_passive
 from auv_mj.currents import body_current
+from auv_mj.disturbances import Disturbance as Eq40  # eq. (40) exactly: type(x) is Eq40
+from auv_mj.disturbances import PlanarDisturbance
 from auv_mj.dynamics import body_velocity
 from auv_mj.hydro import body_force, planar_force
 from auv_mj.integrators import ENGINES
@@ -220,14 +216,12 @@ class Hydrodynamics:
     def native_ready(self) -> bool:
         """True when the compiled handler runs this simulation's hydrodynamics: enabled, the
         disturbance has a compiled form (none, a constant, eq. (40) on the planar hull, or the
-        planar eq. (40) on any other through :class:`auv_mj.horizontal6.PlanarDisturbance`)
+        planar eq. (40) on any other through :class:`auv_mj.disturbances.PlanarDisturbance`)
         and no earth-frame current field is set (the compiled handler serves a body-frame
         :attr:`current` only)."""
         return self.native is not None and self._native_disturbance and self._field is None
 
     def _sync_native_disturbance(self) -> None:
-        from auv_mj.disturbances import Disturbance as Eq40  # exactly eq. (40), no subclass
-
         self._native_disturbance = False
         native = self.native
         if native is None:
@@ -243,8 +237,6 @@ class Hydrodynamics:
             self._disturbance.latch_into(native.hold)
             self._native_disturbance = True
         elif not self.planar:  # the planar eq. (40) as (d1, d2, 0, 0, 0, d3) at nu's (u, v, r)
-            from auv_mj.horizontal6 import PlanarDisturbance
-
             wrapper = self._disturbance
             if type(wrapper) is PlanarDisturbance and type(wrapper.planar) is Eq40:
                 native.set_eq40(wrapper.planar.params, wrapper.planar.vehicle)
@@ -374,10 +366,11 @@ class Hydrodynamics:
         mass = np.zeros((nv, nv))
         params, six = self.params, self.six_dof
         added = np.diag(params.added_mass) if six is None else np.array(six.added_mass)
+        added_flat = added.ravel().tolist()
         index, current = self.nu_index, self._current
         if six is None:
 
-            def hydrodynamics(nu_r, d, rot_t):
+            def hydrodynamics(nu_r, d, rot):
                 return body_force(nu_r, params)
 
         else:
@@ -389,43 +382,44 @@ class Hydrodynamics:
             try:
                 mujoco.mj_jacBody(m, d, jacp, jacr, body)
                 mujoco.mj_jacDot(m, d, jacp_dot, jacr_dot, d.xpos[body], body)
-                rot_t = d.xmat[body].reshape(3, 3).T
-                jac = body_jacobian(rot_t, jacp, jacr)
-                qvel = d.qvel
-                nu = jac @ qvel
-                lin, ang = nu[:3], nu[3:]
-                c_bias = velocity_bias(rot_t, jacp_dot, jacr_dot, qvel, nu)
-                full = nu.tolist()
+                rot = d.xmat[body].tolist()  # body to world, row-major
+                jac, full, c_bias = body_kinematics(
+                    nv, rot, jacp.ravel().tolist(), jacr.ravel().tolist(),
+                    jacp_dot.ravel().tolist(), jacr_dot.ravel().tolist(), d.qvel.tolist(),
+                )  # fmt: skip
                 tau_d = self._disturbance(d.time, tuple(full[i] for i in index))
                 dist = [0.0] * 6
                 for i, x in zip(index, tau_d, strict=True):
                     dist[i] = x
                 field = self._field
                 if field is None:  # a body-frame nu_c, held in the body frame
-                    water, water_dot = current, (0.0,) * 6
+                    water, water_dot = current, None
                 else:  # the earth-frame field at the body origin: nu_c = R^T V_c, its rate
-                    rot = d.xmat[body].reshape(3, 3)  # body to world
-                    pos, pdot = d.xpos[body], rot @ lin  # the origin's world velocity
+                    rot_m = np.array(rot).reshape(3, 3)
+                    ang = np.array(full[3:])
+                    pos, pdot = d.xpos[body], rot_m @ np.array(full[:3])  # the origin's velocity
                     vx, vy, vxt, vyt, vxx, vxy, vyx, vyy = field.sample(d.time, pos[0], pos[1])
                     world = np.array((vx, vy, 0.0))
                     accel = np.array(
                         (vxt + vxx * pdot[0] + vxy * pdot[1], vyt + vyx * pdot[0] + vyy * pdot[1],
                          0.0)
                     )  # fmt: skip
-                    nu_c = rot_t @ world
-                    nu_c_dot = rot_t @ accel - np.cross(ang, nu_c)
+                    nu_c = rot_m.T @ world
+                    nu_c_dot = rot_m.T @ accel - np.cross(ang, nu_c)
                     water = (*nu_c.tolist(), 0.0, 0.0, 0.0)
-                    water_dot = (*nu_c_dot.tolist(), 0.0, 0.0, 0.0)
+                    water_dot = np.array((*nu_c_dot.tolist(), 0.0, 0.0, 0.0))
                 # hydrodynamics on the velocity relative to the water, nu_r = nu - nu_c
                 nu_r = tuple(a - b for a, b in zip(full, water, strict=True))
-                wrench = np.array(hydrodynamics(nu_r, d, rot_t))
-                wrench += dist
-                if field is not None:
-                    wrench += added @ np.array(water_dot)  # + M_A nu_c_dot
+                rows = (rot[0:3], rot[3:6], rot[6:9])
+                wrench = [w + x for w, x in zip(hydrodynamics(nu_r, d, rows), dist, strict=True)]
+                if water_dot is not None:
+                    wrench = (np.array(wrench) + added @ water_dot).tolist()  # + M_A nu_c_dot
                 mujoco.mj_fwdActuation(m, d)  # after the hydrodynamics: they may set ctrl
                 mujoco.mj_fullM(m, d, mass)
                 forces = d.qfrc_passive + d.qfrc_applied + d.qfrc_actuator - d.qfrc_bias
-                d.qfrc_passive += general_passive(jac, c_bias, wrench, mass, forces, added)
+                d.qfrc_passive += general_passive(
+                    nv, jac, c_bias, wrench, mass.ravel().tolist(), forces.tolist(), added_flat
+                )
             except Exception as exc:
                 raise self._fail(d, exc) from exc
 
@@ -443,14 +437,14 @@ class Hydrodynamics:
         act_r, act_s = int(model.actuator_actadr[rudder]), int(model.actuator_actadr[stern])
         command, ideal, n_max = self.fin_command, self.ideal, six.rpm_max
 
-        def forces(nu_r, d, rot_t):
+        def forces(nu_r, d, rot):
             act, ctrl = d.act, d.ctrl
             delta_r, delta_s = float(act[act_r]), float(act[act_s])
             ctrl[rudder] = hydro6.servo_rate(command[0], delta_r, six)
             ctrl[stern] = hydro6.servo_rate(command[1], delta_s, six)
             n = min(max(float(ctrl[prop]), -n_max), n_max)
             w = hydro6.body_wrench(nu_r, delta_r, delta_s, n, six)
-            b = hydro6.buoyancy_wrench(rot_t.T.tolist(), six)
+            b = hydro6.buoyancy_wrench(rot, six)
             return [w[i] + b[i] + ideal[i] for i in range(6)]
 
         return forces

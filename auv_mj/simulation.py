@@ -30,7 +30,6 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -46,6 +45,7 @@ from auv_mj.limits import SPEED_LIMIT
 from auv_mj.loop_step import StepMetrics, accumulate, clamp, command_ok, loop_row, state_ok
 from auv_mj.outputs import MetricsAccumulator
 from auv_mj.plant import Plant
+from auv_mj.results import RunResult
 from auv_mj.scenario import Scenario
 from auv_mj.signals import SIX_DOF_PANELS, SIX_DOF_SIGNALS, Schema
 from auv_mj.trajectories import get_trajectory
@@ -77,31 +77,6 @@ def expected_rows(scenario: Scenario) -> int:
     """Rows a run of ``scenario`` logs when it runs to the end."""
     n_steps = round(scenario.t_end / scenario.timestep)
     return -(-n_steps // scenario.log_every)
-
-
-@dataclass
-class RunResult:
-    """What a run produced: per-step accumulators, status, timings, and the logged samples
-    reduced for the metrics (:attr:`summary`) or, if kept, whole (:attr:`columns`)."""
-
-    scenario: Scenario
-    columns: dict[str, np.ndarray] | None  # every logged sample, or None when streamed
-    steps: int
-    status: str  # "ok" | "diverged" | "interrupted" | "error"
-    message: str = ""
-    wall_time: float = 0.0
-    limit_time: tuple[float, float] = (0.0, 0.0)  # s above |tau_u|max, |tau_r|max
-    total_variation: tuple[float, float] = (0.0, 0.0)  # sum |delta tau| over all steps
-    summary: MetricsAccumulator | None = None
-    extra: dict = field(default_factory=dict)
-    engine: tuple[str, str] = ("python", "python")
-    """(loop, hydrodynamics): which of them ran compiled (``native``) or in Python."""
-    engine_reason: str = ""
-    """Why a run that asked for the native engine took the Python loop (one line), or ""."""
-
-    @property
-    def sim_time(self) -> float:
-        return self.steps * self.scenario.timestep
 
 
 class SimulationError(RuntimeError):

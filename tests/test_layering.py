@@ -132,3 +132,51 @@ def test_validating_a_scenario_loads_no_simulator_or_viewer() -> None:
     """Resolving and validating scenarios (both built-in controllers) imports no MuJoCo."""
     statements = "from auv_mj.scenario import load\nload('case1')\nload('case2')\n"
     assert _forbidden_loaded(statements) == set()
+
+
+def _imports_of(path, package_root, modules):
+    """The modules of ``modules`` that ``path`` imports anywhere (module level or inside
+    functions): ``from a.b import c`` counts as a.b.c when that is a module, else a.b."""
+    import ast
+
+    tree = ast.parse(path.read_text())
+    module = ".".join(path.relative_to(package_root).with_suffix("").parts)
+    if module.endswith(".__init__"):
+        module = module.removesuffix(".__init__")
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[: len(parts) - node.level + 1] + ([base] if base else []))
+            for a in node.names:
+                sub = f"{base}.{a.name}"
+                found.add(sub if sub in modules else base)
+    return module, found
+
+
+def test_no_import_circle_among_the_packages_modules():
+    """Imports run one way: no module of auv_mj (controllers/ and viz/ as auv_mj.controllers
+    and auv_mj.viz) imports, directly or through others, a module that imports it back,
+    counting imports inside functions too (they hide a circle, they do not open it)."""
+    from graphlib import CycleError, TopologicalSorter
+
+    files = {}
+    for folder, prefix in (("auv_mj", "auv_mj"), ("controllers", "auv_mj.controllers"),
+                           ("viz", "auv_mj.viz")):  # fmt: skip
+        for path in (ROOT / folder).rglob("*.py"):
+            rel = path.relative_to(ROOT / folder).with_suffix("").parts
+            name = ".".join((prefix, *rel)).removesuffix(".__init__")
+            files[name] = path
+    graph = {}
+    for name, path in files.items():
+        _, found = _imports_of(path, ROOT, files)
+        graph[name] = {f for f in found if f in files and f != name}
+    try:
+        TopologicalSorter(graph).prepare()
+    except CycleError as exc:
+        pytest.fail(f"import circle: {' -> '.join(exc.args[1])}")

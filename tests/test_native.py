@@ -1,16 +1,15 @@
-"""The native engine agrees with the Python one: every compiled kernel with its Python
-counterpart on thousands of random states (Hypothesis), the compiled hydrodynamics callback
-with the Python handler step for step, and whole runs of every built-in scenario byte for
-byte, including how they stop (divergence, MuJoCo's reset, stop(), a full block), with threads,
-and next to Python-engine simulations in the same process.
+"""The native engine compiles the Python engine's own functions and agrees with it: no
+function of auv_mj/native restates a pure one, the views of the coefficients round-trip
+through the callback's context, the compiled callback steps as the Python handler, whole runs
+of every built-in scenario agree byte for byte (including how they stop: divergence, MuJoCo's
+reset, stop(), a full block), with threads and next to Python-engine simulations in the same
+process, and a user's controller runs compiled or says why not.
 
-The issue asked for 1e-12 per function and 1e-9 per whole run; the engines in fact round
-identically (the kernels evaluate every expression in the Python order, and the two
-tracking-error columns use CPython's own hypot), so the checks here are exact and a change
-that breaks the order of an operation fails them. The exception is the 6-DOF vehicle, whose
-general hydrodynamics solve is numpy and LAPACK in Python and written out when compiled: its
-handler agrees to 1e-12 relative per evaluation and its closed loop (loop.advance6, flying
-auv_mj.horizontal6's view) to SIX_DOF_RTOL per whole run.
+The planar engines round identically (the same functions, no fastmath, and the two
+tracking-error columns filled with CPython's own hypot), so those checks are exact. The
+exception is the 6-DOF vehicle, whose general hydrodynamics solve is numpy and LAPACK in
+Python and numba's linear algebra when compiled: its handler agrees to 1e-12 relative per
+evaluation and its closed loop to SIX_DOF_RTOL per whole run.
 """
 
 from __future__ import annotations
@@ -30,9 +29,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auv_mj import callbacks, native, simulation
-from auv_mj.disturbances import Disturbance, DisturbanceParams, noise_index
-from auv_mj.dynamics import f_uvr
-from auv_mj.hydro import planar_force
+from auv_mj.disturbances import Disturbance, DisturbanceParams
 from auv_mj.params import REMUS100
 from auv_mj.plant import Plant
 from auv_mj.scenario import ScenarioError, builtin_names, load
@@ -44,7 +41,6 @@ pytestmark = pytest.mark.skipif(native.problem() is not None, reason=str(native.
 if native.problem() is None:
     import numba
 
-    from auv_mj.native import kernels
     from auv_mj.native import loop as native_loop
     from auv_mj.native import pure as native_pure
 
@@ -64,35 +60,85 @@ vehicle_ = st.builds(
 )
 
 
-# --- kernels against their Python counterparts ------------------------------------------------
+# --- no twins: the compiled code is the pure modules' code ---------------------------------
+
+PURE_MODULES = (
+    "auv_mj.hydro", "auv_mj.hydro6", "auv_mj.dynamics", "auv_mj.disturbances",
+    "auv_mj.trajectories", "auv_mj.added_mass", "auv_mj.loop_step", "auv_mj.signals",
+    "auv_mj.currents", "auv_mj.controllers.ct", "auv_mj.controllers.ct_aw",
+    "auv_mj.controllers.smc", "auv_mj.controllers.transform", "auv_mj.controllers.observer",
+    "auv_mj.controllers.saturation", "auv_mj.controllers.depth",
+)  # fmt: skip
 
 
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(speed, speed, rate, vehicle_)
-def test_hydrodynamics_and_f_kernels_equal_python(u, v, r, p):
-    vp = kernels.pack_vehicle(p)
-    assert kernels.planar_force(u, v, r, vp) == planar_force(u, v, r, p)
-    assert kernels.f_uvr(u, v, r, vp) == f_uvr(u, v, r, p)
+def test_no_function_of_the_native_package_restates_a_pure_one():
+    """auv_mj/native/ holds MuJoCo's C interface, the compile machinery and the drivers: no
+    function there has the name of an equation of the pure modules (a twin would), and the
+    kernels module of hand-written twins is gone."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    from auv_mj import native as package
+
+    pure_names = set()
+    for name in PURE_MODULES:
+        module = importlib.import_module(name)
+        pure_names |= {
+            n for n, f in vars(module).items()
+            if inspect.isfunction(f) and f.__module__ == name and not n.startswith("__")
+        }  # fmt: skip
+    modules = [m.name for m in pkgutil.iter_modules(package.__path__)]
+    assert "kernels" not in modules
+    for name in modules:
+        module = importlib.import_module(f"auv_mj.native.{name}")
+        own = {
+            n for n, f in vars(module).items()
+            if (inspect.isfunction(f) or hasattr(f, "py_func"))
+            and getattr(f, "__module__", "") == module.__name__
+        }  # fmt: skip
+        shared = own & pure_names - {"build"}  # loop.build and currents.build: homonyms
+        assert not shared, (name, sorted(shared))
 
 
-_DISTURBANCES: dict = {}
+six_view_ = st.builds(
+    lambda k, lin: _six().replace(X_u=-lin, Y_rdot=1.93 * k, N_vdot=1.93 * k, x_b=k / 10),
+    st.floats(0.0, 2.0), st.floats(0.0, 3.0),
+)  # fmt: skip
 
 
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(time_, st.tuples(force, force, force), st.integers(0, 20), st.booleans())
-def test_eq40_kernel_equals_the_disturbance(t, f, seed, noise):
-    key = (seed, noise)
-    if key not in _DISTURBANCES:
-        params = DisturbanceParams(seed=seed, noise=noise, amplitude=(2.0, -0.7, 1.3))
-        _DISTURBANCES[key] = Disturbance(params, REMUS100, 2000.0)
-    dist = _DISTURBANCES[key]
-    params = dist.params
-    dist.hold(t)
-    k = noise_index(t, params.noise_sample_time, dist.samples.shape[0] - 1)
-    n1, n2, n3 = dist.samples[k]
-    assert (n1, n2, n3) == dist.noise_at(t)
-    dp = kernels.pack_disturbance(params)
-    assert kernels.eq40(t, *f, dp, n1, n2, n3) == dist.of_f(t, *f)
+@settings(max_examples=200, deadline=None)
+@given(vehicle_, st.integers(0, 10**6), st.booleans(), six_view_)
+def test_views_round_trip_through_the_context(p, seed, noise, six):
+    """The coefficients reach the compiled handlers as views flattened into the context and
+    read back by load_view: every field arrives with its value and its type."""
+    from auv_mj.native import hydro as native_hydro
+    from auv_mj.native.compile import load_view
+    from auv_mj.native.views import flatten, view
+
+    read = _view_reader()
+    dist = DisturbanceParams(seed=seed, noise=noise, constant=(1, -2.5, 3))
+    for params, ty in (
+        (p, native_hydro.VEHICLE), (dist, native_hydro.DISTURBANCE), (six, native_hydro.SIX),
+    ):  # fmt: skip
+        v = view(params)
+        got = read[ty](np.array([7.0, *flatten(v)]))
+        assert got == v and type(got) is type(v)
+        assert [type(x) for x in got] == [type(x) for x in v]
+    del load_view
+
+
+_READERS: dict = {}
+
+
+def _view_reader():
+    if not _READERS:
+        from auv_mj.native import hydro as native_hydro
+        from auv_mj.native.compile import load_view
+
+        for ty in (native_hydro.VEHICLE, native_hydro.DISTURBANCE, native_hydro.SIX):
+            _READERS[ty] = numba.njit(lambda a, ty=ty: load_view(a, 1, ty))
+    return _READERS
 
 
 # --- the compiled callback against the Python handler ------------------------------------------
@@ -496,27 +542,6 @@ fin_ = st.floats(-1.0, 1.0, allow_nan=False)
 rpm_ = st.floats(-3000.0, 3000.0, allow_nan=False)
 
 
-@settings(max_examples=EXAMPLES, deadline=None)
-@given(nu6_, fin_, fin_, rpm_, six_, st.tuples(*[st.floats(-1.0, 1.0)] * 3))
-def test_6dof_kernels_equal_hydro6(nu, delta_r, delta_s, n, six, row):
-    from auv_mj import hydro6
-
-    sp = kernels.pack_six_dof(six)
-    assert kernels.added_mass_wrench6(*nu, sp) == hydro6.added_mass_wrench(nu, six.added_mass_terms)
-    assert kernels.damping_wrench6(*nu, sp) == hydro6.damping_wrench(nu, six)
-    u, v, w, _, q, r = nu
-    assert kernels.fin_wrench6(u, v, w, q, r, delta_r, delta_s, sp) == hydro6.fin_wrench(
-        nu, delta_r, delta_s, six
-    )
-    assert kernels.propeller6(n, sp) == hydro6.propeller(n, six)
-    assert kernels.body_wrench6(*nu, delta_r, delta_s, n, sp) == hydro6.body_wrench(
-        nu, delta_r, delta_s, n, six
-    )
-    rot = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], list(row)]
-    assert kernels.buoyancy_wrench6(*row, sp) == hydro6.buoyancy_wrench(rot, six)
-    assert kernels.servo_rate6(delta_r, delta_s, sp) == hydro6.servo_rate(delta_r, delta_s, six)
-
-
 def _six_dof(engine: str) -> Plant:
     plant = Plant.load(vehicle="remus100_6dof", timestep=0.01, integrator="rk4", engine=engine)
     assert plant.hydro_engine == engine
@@ -874,15 +899,25 @@ def test_a_changed_kernel_recompiles_the_cached_functions_of_other_files(tmp_pat
     assert len(list((tmp_path / "cache").rglob("*.nbi"))) == 4  # overwritten, not added
 
 
-def test_the_package_cache_stamp_covers_every_native_source():
+def test_the_cache_stamps_cover_every_source_the_compiled_code_reaches():
+    """The package stamp covers auv_mj/native/*.py, MuJoCo's version and the probed
+    offsets; the callback's stamp adds every pure module its handlers call, and a driver's
+    the sources of its components' call graphs."""
     from pathlib import Path
 
     from auv_mj.native import compile as native_compile
+    from auv_mj.native import hydro as native_hydro
 
     folder = Path(native_compile.__file__).parent
     sources = sorted(p.name for p in folder.glob("*.py"))
-    assert {"compile.py", "ffi.py", "hydro.py", "kernels.py", "loop.py"} <= set(sources)
+    assert {"compile.py", "ffi.py", "hydro.py", "loop.py", "pure.py", "views.py"} <= set(sources)
     extra = (mujoco.__version__, sorted(native_compile.ffi.offsets().items()))
     assert native_compile.STAMP == native_compile.tree_stamp(folder, extra)
     assert native_compile.STAMP != native_compile.tree_stamp(folder, ())
-    assert kernels.f_uvr._cache.__class__.stamp == native_compile.STAMP
+    reached = {Path(f).name for f in native_hydro._SOURCES}
+    assert {"hydro.py", "hydro6.py", "added_mass.py", "disturbances.py", "dynamics.py"} <= reached
+    assert native_hydro.planar._cache.__class__.stamp == native_pure.source_stamp(
+        native_hydro._SOURCES
+    )
+    files = native_pure.register(ct.step)
+    assert {Path(f).name for f in files} >= {"ct.py", "transform.py", "observer.py", "hydro.py"}

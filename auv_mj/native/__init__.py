@@ -1,13 +1,13 @@
 """The native engine: the closed loop and the hydrodynamics compiled with numba.
 
-``simulation.engine = "native"`` (the default) runs :mod:`auv_mj.native.loop` whenever every
-component of the scenario has a compiled form (the built-in CT and SMC controllers, the
-paper's trajectories, eq. (40), the planar REMUS 100, and the 6-DOF one flown through
-:class:`auv_mj.horizontal6.HorizontalView` with its depth autopilot and allocations); a
-controller written in plain Python
-runs in the Python loop with the compiled hydrodynamics of :mod:`auv_mj.native.hydro`.
-``"python"`` is the reference engine. The compiled functions are twins of the Python ones,
-held equal by ``tests/test_native.py``; ``docs/performance.md`` has the speed.
+``simulation.engine = "native"`` (the default) runs :mod:`auv_mj.native.loop`'s drivers with
+the run's own components compiled as written (:mod:`auv_mj.native.pure`): the controller's
+``step`` and ``log``, the trajectory's ``sample``, eq. (40), the step's bookkeeping, and for
+a 6-DOF vehicle flown through :class:`auv_mj.horizontal6.HorizontalView` its autopilot and
+allocation; the hydrodynamics callback (:mod:`auv_mj.native.hydro`) compiles the Python
+handlers' pure functions. A component outside the compilable subset runs the Python loop with
+the compiled hydrodynamics, and the run says why. ``"python"`` is the reference engine;
+``docs/performance.md`` has the speed.
 
 Importing this package does not import numba; :func:`problem` says whether compiled code can
 run here (numba installed, MuJoCo's library found and readable, ``AUV_MJ_NATIVE`` not 0).

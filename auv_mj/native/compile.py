@@ -138,6 +138,43 @@ def as_address(typingctx, pointer):
     return sig, codegen
 
 
+def _scalars(ty) -> list:
+    if isinstance(ty, types.BaseTuple):
+        return [leaf for item in ty.types for leaf in _scalars(item)]
+    return [ty]
+
+
+def view_size(ty) -> int:
+    """How many float64 slots :func:`load_view` reads for the view type ``ty``."""
+    return len(_scalars(ty))
+
+
+@intrinsic
+def load_view(typingctx, array, start, view_type):
+    """The view (a NamedTuple, :mod:`auv_mj.native.views`) of numba type ``view_type`` (a
+    compile-time constant) from ``array[start:]``, where :func:`views.flatten` put its
+    numbers: each scalar converted back to its own type (float, int, bool)."""
+    target = view_type.instance_type if isinstance(view_type, types.TypeRef) else view_type
+
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        values = context.make_array(array_type)(context, builder, args[0])
+        base = context.cast(builder, args[1], signature.args[1], types.intp)
+        count = [0]
+
+        def build(ty):
+            if isinstance(ty, types.BaseTuple):
+                return context.make_tuple(builder, ty, [build(item) for item in ty.types])
+            index = builder.add(base, context.get_constant(types.intp, count[0]))
+            count[0] += 1
+            pointer = cgutils.get_item_pointer(context, builder, array_type, values, [index])
+            return context.cast(builder, builder.load(pointer), types.float64, ty)
+
+        return build(target)
+
+    return target(array, start, view_type), codegen
+
+
 @jit
 def doubles(address, n):
     """n float64 values at ``address``, as an array view."""

@@ -1,4 +1,5 @@
-"""The compiled hydrodynamics callback of the planar hull, dispatched per simulation.
+"""The compiled hydrodynamics callback, dispatched per simulation: the Python handlers'
+pure functions, compiled.
 
 One C function (:data:`callback`, a ``numba.cfunc``) serves every simulation in the process:
 MuJoCo's ``mjcb_control`` pointer is process-global, so the function finds its simulation
@@ -6,29 +7,24 @@ through the ``mjModel`` and ``mjData`` it is handed. A model compiled for the na
 ends its custom numeric data with :data:`RESERVED` slots (the ``<numeric>`` :data:`NUMERIC`,
 added by :mod:`auv_mj.plant`): :data:`TAG`, then the address of a float64 context array
 (:class:`Context`) that holds the address of the one ``mjData`` it serves, those of ``qpos``,
-``qvel`` and the force arrays, the coefficients, the current and the disturbance's state.
-The callback does nothing for a model without the tag or a data that is not the context's
-(another simulation's, or a Python-engine one), keeps no state of its own, and is therefore
-safe for any number of threads stepping different simulations at once. The tag lives in the
-model, not in the data, because MuJoCo's automatic reset after an unstable step
-(``mj_resetData``) clears the data's user fields and then evaluates the forces again.
+``qvel`` and the force arrays, the rigid body's diagonal, the current, the disturbance's
+mode and held noise, and the coefficients as :mod:`auv_mj.native.views` views flattened into
+it (read back by :func:`auv_mj.native.compile.load_view`). The callback does nothing for a
+model without the tag or a data that is not the context's (another simulation's, or a
+Python-engine one), keeps no state of its own, and is therefore safe for any number of
+threads stepping different simulations at once. The tag lives in the model, not in the
+data, because MuJoCo's automatic reset after an unstable step (``mj_resetData``) clears the
+data's user fields and then evaluates the forces again.
 
-:func:`planar` is :meth:`auv_mj.plant.Hydrodynamics._make_planar`'s handler statement for
-statement (``tests/test_native.py`` holds the two equal); the disturbance is none, a
-constant, or eq. (40) on the f of eq. (3) the solve computes, with the noise sample the loop
-latches into the context at the start of every step (as
-:meth:`auv_mj.disturbances.Disturbance.hold` does).
-
-:func:`general` is :meth:`auv_mj.plant.Hydrodynamics._make_general`'s handler (any joint
-tree, the full 6 x 6 M_A of the context) with a body-frame current and no disturbance, a
-constant one or the planar eq. (40) of the nominal model
-(:class:`auv_mj.horizontal6.PlanarDisturbance`: f of eq. (3) at the body velocity's (u, v, r),
-applied as (d1, d2, 0, 0, 0, d3), the noise latched as for the planar handler); for the 6-DOF
-vehicle (:data:`SIX_DOF`) its forces are
-:func:`six_dof_forces`, the twin of ``_six_dof_forces`` over :mod:`auv_mj.hydro6`'s terms
-(:mod:`auv_mj.native.kernels`), which reads the fins' commands and the ideal wrench from the
-context (:meth:`Context.set_fin_command`, :meth:`Context.set_ideal`, kept up to date by
-:class:`auv_mj.plant.SixDofPlant`).
+The handlers only read MuJoCo's arrays and call the functions the Python handlers of
+:class:`auv_mj.plant.Hydrodynamics` call: :func:`auv_mj.hydro.planar_force` and
+:func:`~auv_mj.hydro.body_force`, the exact added-mass solve of :mod:`auv_mj.added_mass`,
+eq. (40) of :mod:`auv_mj.disturbances`, and for the 6-DOF vehicle (:data:`SIX_DOF`) the
+forces of :mod:`auv_mj.hydro6` with the fins' commands and the ideal wrench the context
+holds (:meth:`Context.set_fin_command`, :meth:`Context.set_ideal`, kept up to date by
+:class:`auv_mj.plant.SixDofPlant`). The planar handler rounds as the Python one does; the
+general one's linear algebra is numba's where the Python one's is numpy's and LAPACK's, so
+the two agree to rounding (``tests/test_native.py``).
 """
 
 from __future__ import annotations
@@ -37,60 +33,87 @@ import ctypes
 import math
 
 import mujoco
+import numba
 import numpy as np
 from numba import types
 
-from auv_mj.native import ffi, kernels
+from auv_mj import added_mass, disturbances, dynamics, hydro, hydro6, vehicles
+from auv_mj.disturbances import DisturbanceParams
+from auv_mj.native import ffi, pure
 from auv_mj.native.compile import (
     NNUMERICDATA_OFFSET,
     NUMERIC_DATA_OFFSET,
     TIME_OFFSET,
     as_address,
     as_pointer,
-    cfunc,
+    cached_jit,
     doubles,
     int32_at,
     int64_at,
-    jit,
+    load_view,
     mj_fullM,
     mj_fwdActuation,
     mj_jacBody,
     mj_jacDot,
+    view_size,
 )
+from auv_mj.native.views import flatten, view
+from auv_mj.params import REMUS100
 
 TAG = 4.0e15 + 77.0  # numeric_data[n-2] of a model with native hydrodynamics
 RESERVED = 2  # numeric slots a native model appends: the tag, the context's address
 NUMERIC = "auv_mj_native_hydrodynamics"  # the name of that <numeric>
 
+# the views the handlers read, typed once (every instance of each dataclass has these types)
+VEHICLE = numba.typeof(view(REMUS100))  # auv_mj.params.VehicleParams
+DISTURBANCE = numba.typeof(view(DisturbanceParams()))  # eq. (40)'s coefficients
+SIX = numba.typeof(view(vehicles.get("remus100_6dof").hydrodynamics))  # params6.SixDofParams
+
 # context layout (float64 slots; addresses stored exactly as floats, see ffi.exact_address)
 QPOS, QVEL, PASSIVE, APPLIED, ACTUATOR = 0, 1, 2, 3, 4  # addresses
-M_LIN, INV_U, INV_V, INV_R = 5, 6, 7, 8
+M_LIN, INV_U, INV_V, INV_R = 5, 6, 7, 8  # the rigid mass; 1 / (m11, m22, m33)
 MOVING, CURRENT = 9, 10  # flag; (u_c, v_c, r_c)
 MODE, CONSTANT = 13, 14  # disturbance mode; a constant tau_d (3)
 NOISE = 17  # the held noise sample (3)
 DATA = 20  # the address of the mjData this context serves
-KIND = 21  # PLANAR or GENERAL
-VEHICLE = 24  # kernels.pack_vehicle
-DISTURBANCE = VEHICLE + kernels.VEHICLE_SIZE  # kernels.pack_disturbance
-SIZE = DISTURBANCE + kernels.DISTURBANCE_SIZE
+KIND = 21  # PLANAR, GENERAL or SIX_DOF
+VEHICLE_AT = 24  # view(VehicleParams)
+DISTURBANCE_AT = VEHICLE_AT + view_size(VEHICLE)  # view(DisturbanceParams)
+SIZE = DISTURBANCE_AT + view_size(DISTURBANCE)
 NO_DISTURBANCE, CONSTANT_DISTURBANCE, EQ40 = 0.0, 1.0, 2.0
 PLANAR, GENERAL, SIX_DOF = 0.0, 1.0, 2.0
 # the general handler's slots, after the planar layout
 G_BODY, G_NV, G_XPOS, G_XMAT, G_BIAS = SIZE, SIZE + 1, SIZE + 2, SIZE + 3, SIZE + 4
-G_COEF = SIZE + 5  # kernels.pack_body
-G_CURRENT = G_COEF + kernels.BODY_SIZE  # nu_c (6)
+G_CURRENT = SIZE + 5  # nu_c (6)
 G_CONSTANT = G_CURRENT + 6  # a constant tau_d (6)
 G_ADDED = G_CONSTANT + 6  # M_A, 6 x 6 row-major (diagonal unless SIX_DOF)
-G_EQ40 = G_ADDED + 36  # eq. (40)'s planar model (kernels.pack_vehicle): its f of eq. (3)
-G_SIZE = G_EQ40 + kernels.VEHICLE_SIZE
+G_EQ40 = G_ADDED + 36  # view(VehicleParams) of eq. (40)'s planar model: its f of eq. (3)
+G_SIZE = G_EQ40 + view_size(VEHICLE)
 # the 6-DOF vehicle's slots (auv_mj.hydro6), after the general layout
 S_ACT, S_CTRL, S_NA, S_NU = G_SIZE, G_SIZE + 1, G_SIZE + 2, G_SIZE + 3  # addresses, sizes
 S_PROP, S_RUDDER, S_STERN = G_SIZE + 4, G_SIZE + 5, G_SIZE + 6  # actuator (ctrl) ids
 S_ACT_R, S_ACT_S = G_SIZE + 7, G_SIZE + 8  # the fins' activation (angle) indices
 S_COMMAND = G_SIZE + 9  # the fins' commanded angles (2), Hydrodynamics.fin_command
 S_IDEAL = S_COMMAND + 2  # the ideal body-frame wrench (6), Hydrodynamics.ideal
-S_COEF = S_IDEAL + 6  # kernels.pack_six_dof
-S_SIZE = S_COEF + kernels.SIX_DOF_SIZE
+S_COEF = S_IDEAL + 6  # view(SixDofParams)
+S_SIZE = S_COEF + view_size(SIX)
+
+_SOURCES = set()
+for _f in (
+    hydro.planar_force, hydro.body_force, dynamics.body_velocity, dynamics.f_uvr,
+    disturbances.eq40, disturbances.disturbance, added_mass.planar_f, added_mass.planar_passive,
+    added_mass.body_kinematics, added_mass.general_passive,
+    hydro6.body_wrench, hydro6.buoyancy_wrench, hydro6.servo_rate,
+):  # fmt: skip
+    _SOURCES |= pure.register(_f)
+# cached under a stamp of this package and every source the handlers reach: a change to
+# any of them recompiles the callback
+jit, cfunc = cached_jit(pure.source_stamp(_SOURCES))
+
+
+@jit
+def _time(d):
+    return doubles(as_address(d) + TIME_OFFSET, 1)[0]
 
 
 @jit
@@ -102,82 +125,63 @@ def planar(m, d, ctx):
     passive = doubles(np.int64(ctx[PASSIVE]), 3)
     applied = doubles(np.int64(ctx[APPLIED]), 3)
     actuator = doubles(np.int64(ctx[ACTUATOR]), 3)
-    vp = ctx[VEHICLE:DISTURBANCE]
-    m_lin = ctx[M_LIN]
-    inv_u, inv_v, inv_r = ctx[INV_U], ctx[INV_V], ctx[INV_R]
+    p = load_view(ctx, VEHICLE_AT, VEHICLE)
     psi = qpos[2]
     xd, yd, r = qvel[0], qvel[1], qvel[2]
     c, s = math.cos(psi), math.sin(psi)
-    u = c * xd + s * yd
-    v = -s * xd + c * yd
-    p0, p1, p2 = passive[0], passive[1], passive[2]
-    fx, fy, fn = (
-        p0 + applied[0] + actuator[0],
-        p1 + applied[1] + actuator[1],
-        (p2 + applied[2] + actuator[2]),
-    )
-    fbu, fbv = c * fx + s * fy, -s * fx + c * fy
+    u, v = dynamics.body_velocity(psi, xd, yd)
     if ctx[MOVING] != 0.0:  # hydrodynamics on nu_r = nu - nu_c
-        hx, hy, hn = kernels.planar_force(
-            u - ctx[CURRENT], v - ctx[CURRENT + 1], r - ctx[CURRENT + 2], vp
-        )
+        h = hydro.planar_force(u - ctx[CURRENT], v - ctx[CURRENT + 1], r - ctx[CURRENT + 2], p)
     else:
-        hx, hy, hn = kernels.planar_force(u, v, r, vp)
-    f_u = (hx + m_lin * v * r) * inv_u
-    f_v = (hy - m_lin * u * r) * inv_v
-    f_r = hn * inv_r
+        h = hydro.planar_force(u, v, r, p)
+    inv = (ctx[INV_U], ctx[INV_V], ctx[INV_R])
+    f = added_mass.planar_f(h, u, v, r, ctx[M_LIN], inv)
     mode = ctx[MODE]
     if mode == EQ40:
-        t = doubles(as_address(d) + TIME_OFFSET, 1)[0]
-        d1, d2, d3 = kernels.eq40(
-            t, f_u, f_v, f_r, ctx[DISTURBANCE:SIZE], ctx[NOISE], ctx[NOISE + 1], ctx[NOISE + 2]
-        )
+        noise = (ctx[NOISE], ctx[NOISE + 1], ctx[NOISE + 2])
+        dist = load_view(ctx, DISTURBANCE_AT, DISTURBANCE)
+        tau_d = disturbances.eq40(_time(d), f[0], f[1], f[2], dist, noise)
     elif mode == CONSTANT_DISTURBANCE:
-        d1, d2, d3 = ctx[CONSTANT], ctx[CONSTANT + 1], ctx[CONSTANT + 2]
+        tau_d = (ctx[CONSTANT], ctx[CONSTANT + 1], ctx[CONSTANT + 2])
     else:
-        d1 = d2 = d3 = 0.0
-    u_dot = f_u + (fbu + d1) * inv_u
-    v_dot = f_v + (fbv + d2) * inv_v
-    r_dot = f_r + (fn + d3) * inv_r
-    bx = hx + d1 - vp[0] * u_dot
-    by = hy + d2 - vp[1] * v_dot
-    passive[0] = p0 + c * bx - s * by
-    passive[1] = p1 + s * bx + c * by
-    passive[2] = p2 + hn + d3 - vp[2] * r_dot
+        tau_d = (0.0, 0.0, 0.0)
+    a = p.added_mass
+    passive[0], passive[1], passive[2] = added_mass.planar_passive(
+        c, s, (passive[0], passive[1], passive[2]), (applied[0], applied[1], applied[2]),
+        (actuator[0], actuator[1], actuator[2]), h, f, tau_d, (a[0], a[1], a[5]), inv,
+    )  # fmt: skip
 
 
 @jit
-def six_dof_forces(d, ctx, xmat, u, v, w, p, q, r):
+def six_dof_forces(ctx, rot, nu_r):
     """:meth:`auv_mj.plant.Hydrodynamics._six_dof_forces`' ``forces``, compiled: every term
-    of :func:`auv_mj.hydro6.body_wrench` at nu_r = (u, v, w, p, q, r), the fins' angles (their
-    activations) and the propeller's rpm (its ctrl, clipped to +-rpm_max), buoyancy from the
-    body's rotation and the ideal wrench; sets the fins' ctrl to the servo rate toward the
+    of :func:`auv_mj.hydro6.body_wrench` at nu_r, the fins' angles (their activations) and
+    the propeller's rpm (its ctrl, clipped to +-rpm_max), buoyancy from the body-to-world
+    rotation ``rot`` and the ideal wrench; sets the fins' ctrl to the servo rate toward the
     commanded angles."""
-    sp = ctx[S_COEF:S_SIZE]
+    c = load_view(ctx, S_COEF, SIX)
     act = doubles(np.int64(ctx[S_ACT]), np.int64(ctx[S_NA]))
     ctrl = doubles(np.int64(ctx[S_CTRL]), np.int64(ctx[S_NU]))
     rudder, stern, prop = np.int64(ctx[S_RUDDER]), np.int64(ctx[S_STERN]), np.int64(ctx[S_PROP])
     delta_r, delta_s = act[np.int64(ctx[S_ACT_R])], act[np.int64(ctx[S_ACT_S])]
-    ctrl[rudder] = kernels.servo_rate6(ctx[S_COMMAND], delta_r, sp)
-    ctrl[stern] = kernels.servo_rate6(ctx[S_COMMAND + 1], delta_s, sp)
-    n_max = sp[kernels.S_RPM_MAX]
-    n = min(max(ctrl[prop], -n_max), n_max)
-    wb = kernels.body_wrench6(u, v, w, p, q, r, delta_r, delta_s, n, sp)
-    b = kernels.buoyancy_wrench6(xmat[6], xmat[7], xmat[8], sp)
+    ctrl[rudder] = hydro6.servo_rate(ctx[S_COMMAND], delta_r, c)
+    ctrl[stern] = hydro6.servo_rate(ctx[S_COMMAND + 1], delta_s, c)
+    n = min(max(ctrl[prop], -c.rpm_max), c.rpm_max)
+    w = hydro6.body_wrench(nu_r, delta_r, delta_s, n, c)
+    b = hydro6.buoyancy_wrench(rot, c)
     out = np.zeros(6)
     for i in range(6):
-        out[i] = wb[i] + b[i] + ctx[S_IDEAL + i]
+        out[i] = w[i] + b[i] + ctx[S_IDEAL + i]
     return out
 
 
 @jit
 def general(m, d, ctx):
     """:meth:`auv_mj.plant.Hydrodynamics._make_general`'s handler, compiled, for a body-frame
-    current and no disturbance, a constant one or the planar eq. (40) (on nu, not nu_r: the
-    Python handler hands the disturbance nu), with :func:`kernels.body_force` (GENERAL) or the
-    6-DOF vehicle's forces (SIX_DOF, :func:`six_dof_forces`) and the full M_A of the context:
-    the same solve written out over flat arrays, each product in numpy's grouping (equal to
-    the numpy and LAPACK version to rounding, ``tests/test_native.py``)."""
+    current and no disturbance, a constant one or the planar eq. (40) of the nominal model
+    (on nu, as the Python handler hands the disturbance nu), with
+    :func:`auv_mj.hydro.body_force` (GENERAL) or the 6-DOF vehicle's forces (SIX_DOF,
+    :func:`six_dof_forces`) and the full M_A of the context."""
     nv = np.int64(ctx[G_NV])
     body = np.int32(ctx[G_BODY])
     jacp, jacr = np.zeros(3 * nv), np.zeros(3 * nv)
@@ -188,107 +192,43 @@ def general(m, d, ctx):
         m, d, as_pointer(jacp_dot.ctypes.data), as_pointer(jacr_dot.ctypes.data),
         as_pointer(point), body,
     )  # fmt: skip
-    xmat = doubles(np.int64(ctx[G_XMAT]) + 72 * np.int64(body), 9)  # body to world, row-major
+    rot = doubles(np.int64(ctx[G_XMAT]) + 72 * np.int64(body), 9)  # body to world, row-major
     qvel = doubles(np.int64(ctx[QVEL]), nv)
-    # body-frame Jacobian jac (6 x nv) = [R^T jacp; R^T jacr]; the bias c of nu_dot = J qacc + c
-    jac = np.zeros(6 * nv)
-    wp, wr = np.zeros(3), np.zeros(3)  # jacp_dot qvel, jacr_dot qvel (world)
-    for i in range(3):
-        for j in range(nv):
-            wp[i] += jacp_dot[i * nv + j] * qvel[j]
-            wr[i] += jacr_dot[i * nv + j] * qvel[j]
-    for i in range(3):
-        for j in range(nv):
-            sp = 0.0
-            sr = 0.0
-            for k in range(3):
-                sp += xmat[k * 3 + i] * jacp[k * nv + j]
-                sr += xmat[k * 3 + i] * jacr[k * nv + j]
-            jac[i * nv + j] = sp
-            jac[(i + 3) * nv + j] = sr
-    nu = np.zeros(6)
-    for i in range(6):
-        for j in range(nv):
-            nu[i] += jac[i * nv + j] * qvel[j]
-    c = np.zeros(6)
-    for i in range(3):
-        for k in range(3):
-            c[i] += xmat[k * 3 + i] * wp[k]
-            c[i + 3] += xmat[k * 3 + i] * wr[k]
-    # - omega x v_lin
-    c[0] -= nu[4] * nu[2] - nu[5] * nu[1]
-    c[1] -= nu[5] * nu[0] - nu[3] * nu[2]
-    c[2] -= nu[3] * nu[1] - nu[4] * nu[0]
+    jac, nu, c_bias = added_mass.body_kinematics(nv, rot, jacp, jacr, jacp_dot, jacr_dot, qvel)
     cur = ctx[G_CURRENT : G_CURRENT + 6]
-    u, v, w = nu[0] - cur[0], nu[1] - cur[1], nu[2] - cur[2]
-    p, q, r = nu[3] - cur[3], nu[4] - cur[4], nu[5] - cur[5]
+    nu_r = (
+        nu[0] - cur[0], nu[1] - cur[1], nu[2] - cur[2],
+        nu[3] - cur[3], nu[4] - cur[4], nu[5] - cur[5],
+    )  # fmt: skip
     if ctx[KIND] == SIX_DOF:
-        wrench = six_dof_forces(d, ctx, xmat, u, v, w, p, q, r)
+        wrench = six_dof_forces(ctx, rot.reshape((3, 3)), nu_r)
     else:
-        wrench = np.array(kernels.body_force(u, v, w, p, q, r, ctx[G_COEF:G_CURRENT]))
+        wrench = np.array(hydro.body_force(nu_r, load_view(ctx, VEHICLE_AT, VEHICLE)))
     mode = ctx[MODE]
     if mode == CONSTANT_DISTURBANCE:
         for i in range(6):
             wrench[i] += ctx[G_CONSTANT + i]
     elif mode == EQ40:  # the planar eq. (40) at nu's (u, v, r), as (d1, d2, 0, 0, 0, d3)
-        t = doubles(as_address(d) + TIME_OFFSET, 1)[0]
-        f_u, f_v, f_r = kernels.f_uvr(nu[0], nu[1], nu[5], ctx[G_EQ40:G_SIZE])
-        d1, d2, d3 = kernels.eq40(
-            t, f_u, f_v, f_r, ctx[DISTURBANCE:SIZE], ctx[NOISE], ctx[NOISE + 1], ctx[NOISE + 2]
-        )
-        wrench[0] += d1
-        wrench[1] += d2
-        wrench[5] += d3
+        noise = (ctx[NOISE], ctx[NOISE + 1], ctx[NOISE + 2])
+        d1, d2, d3 = disturbances.disturbance(
+            _time(d), (nu[0], nu[1], nu[5]), load_view(ctx, DISTURBANCE_AT, DISTURBANCE),
+            load_view(ctx, G_EQ40, VEHICLE), noise,
+        )  # fmt: skip
+        tau_d = (d1, d2, 0.0, 0.0, 0.0, d3)
+        for i in range(6):
+            wrench[i] += tau_d[i]
     mj_fwdActuation(m, d)  # after the forces: the 6-DOF ones set the fins' ctrl
-    added = ctx[G_ADDED : G_ADDED + 36]
-    mass = np.zeros(nv * nv)
+    mass = np.zeros((nv, nv))
     mj_fullM(m, d, as_pointer(mass.ctypes.data))
     passive = doubles(np.int64(ctx[PASSIVE]), nv)
     applied = doubles(np.int64(ctx[APPLIED]), nv)
     actuator = doubles(np.int64(ctx[ACTUATOR]), nv)
     bias = doubles(np.int64(ctx[G_BIAS]), nv)
-    # jta = J^T M_A (nv x 6), the zero entries of M_A skipped
-    jta = np.zeros(nv * 6)
-    for i in range(6):
-        for k in range(6):
-            a_ik = added[i * 6 + k]
-            if a_ik != 0.0:
-                for j in range(nv):
-                    jta[j * 6 + k] += jac[i * nv + j] * a_ik
-    # (M + J^T M_A J) qacc = F_o + J^T wrench - J^T M_A c
-    rhs = np.zeros(nv)
+    forces = passive + applied + actuator - bias
+    added = ctx[G_ADDED : G_ADDED + 36]
+    out = added_mass.general_passive(nv, jac, c_bias, wrench, mass.ravel(), forces, added)
     for j in range(nv):
-        jw = 0.0
-        jc = 0.0
-        for i in range(6):
-            jw += jac[i * nv + j] * wrench[i]
-            jc += jta[j * 6 + i] * c[i]
-        rhs[j] = (passive[j] + applied[j] + actuator[j] - bias[j] + jw) - jc
-    for a in range(nv):
-        for b in range(nv):
-            acc = 0.0
-            for k in range(6):
-                acc += jta[a * 6 + k] * jac[k * nv + b]
-            mass[a * nv + b] += acc
-    kernels.solve(mass, rhs, nv)  # rhs is qacc now
-    nu_dot = np.zeros(6)
-    for i in range(6):
-        acc = 0.0
-        for j in range(nv):
-            acc += jac[i * nv + j] * rhs[j]
-        nu_dot[i] = acc + c[i]
-    for i in range(6):
-        acc = 0.0
-        for k in range(6):
-            a_ik = added[i * 6 + k]
-            if a_ik != 0.0:
-                acc += a_ik * nu_dot[k]
-        wrench[i] -= acc
-    for j in range(nv):
-        acc = 0.0
-        for i in range(6):
-            acc += jac[i * nv + j] * wrench[i]
-        passive[j] += acc
+        passive[j] += out[j]
 
 
 @jit
@@ -320,8 +260,6 @@ def _callback(m, d):
             general(m, d, doubles(address, S_SIZE))
 
 
-# cached under the whole package's stamp (auv_mj.native.compile): a change to kernels.py
-# recompiles this callback and the handlers it inlines too
 with ffi.compile_lock():  # the cfunc compiles (or loads from the cache) everything it calls
     callback = cfunc(types.void(types.voidptr, types.voidptr))(_callback)
 
@@ -368,7 +306,6 @@ class Context:
             ctx[G_XPOS] = ffi.exact_address(data.xpos.ctypes.data)
             ctx[G_XMAT] = ffi.exact_address(data.xmat.ctypes.data)
             ctx[G_BIAS] = ffi.exact_address(data.qfrc_bias.ctypes.data)
-            ctx[G_COEF:G_CURRENT] = kernels.pack_body(params)
             ctx[G_ADDED:G_EQ40] = np.diag(np.asarray(params.added_mass, dtype=float)).reshape(-1)
         if self.six_dof:  # auv_mj.hydro6's forces and the full M_A (a 6-DOF vehicle)
             ctx[KIND] = SIX_DOF
@@ -381,7 +318,7 @@ class Context:
             ctx[S_ACT_R], ctx[S_ACT_S] = (int(model.actuator_actadr[a]) for a in ids[1:])
             if min(ctx[S_ACT_R], ctx[S_ACT_S]) < 0:
                 raise ValueError("the 6-DOF vehicle's rudder and stern actuators need activations")
-            ctx[S_COEF:S_SIZE] = kernels.pack_six_dof(six_dof)
+            ctx[S_COEF:S_SIZE] = _flat(six_dof, SIX)
         for slot, array in (
             (QPOS, data.qpos), (QVEL, data.qvel), (PASSIVE, data.qfrc_passive),
             (APPLIED, data.qfrc_applied), (ACTUATOR, data.qfrc_actuator),
@@ -393,7 +330,7 @@ class Context:
         ctx[INV_U], ctx[INV_V], ctx[INV_R] = (
             1.0 / (m_lin + a1), 1.0 / (m_lin + a2), 1.0 / (m_rot + a6),
         )  # fmt: skip
-        ctx[VEHICLE:DISTURBANCE] = kernels.pack_vehicle(params)
+        ctx[VEHICLE_AT:DISTURBANCE_AT] = _flat(params, VEHICLE)
         self.array = ctx
         self.attach()
 
@@ -443,10 +380,20 @@ class Context:
         if self.general:
             if vehicle is None:
                 raise ValueError("eq. (40) on the general handler needs its planar vehicle")
-            self.array[G_EQ40:G_SIZE] = kernels.pack_vehicle(vehicle)
+            self.array[G_EQ40:G_SIZE] = _flat(vehicle, VEHICLE)
         self.array[MODE] = EQ40
-        self.array[DISTURBANCE:SIZE] = kernels.pack_disturbance(disturbance_params)
+        self.array[DISTURBANCE_AT:SIZE] = _flat(disturbance_params, DISTURBANCE)
 
     def hold(self, noise: tuple[float, float, float]) -> None:
         """Latch the noise sample for the coming step (what the Python loop held)."""
         self.array[NOISE : NOISE + 3] = noise
+
+
+def _flat(params, view_type) -> list[float]:
+    """``params``' view flattened for :func:`load_view`, checked to have the handlers' type."""
+    v = view(params)
+    if numba.typeof(v) != view_type:
+        raise TypeError(
+            f"{type(params).__name__} {v!r} does not have the types the compiled handlers read"
+        )
+    return flatten(v)

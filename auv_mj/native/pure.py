@@ -205,7 +205,9 @@ def identity(obj: Any) -> str:
     raise TypeError(f"no stable identity for {type(obj).__name__}")
 
 
-def _stamp(files: Iterable[str]) -> str:
+def source_stamp(files: Iterable[str]) -> str:
+    """A cache stamp of the native package (:data:`auv_mj.native.compile.STAMP`) and the
+    contents of ``files``."""
     h = hashlib.sha256(STAMP.encode())
     for path in sorted(files):
         h.update(path.encode() + b"\0" + Path(path).read_bytes() + b"\0")
@@ -254,7 +256,7 @@ def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
         if compiled is None:
             driver = factory(*components)
             files = set(register(driver))
-            stamp = _stamp(files | {inspect.getsourcefile(factory)})
+            stamp = source_stamp(files | {inspect.getsourcefile(factory)})
             compiled = numba.njit(**OPTIONS)(driver)
             compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(driver)
             _SPECIALISED[key] = compiled

@@ -107,3 +107,16 @@ def view_class(cls: type, names: tuple[str, ...]) -> type:
         setattr(sys.modules[__name__], name, made)
         _CLASSES[key] = made
     return made
+
+
+def flatten(value: Any) -> list[float]:
+    """A view's numbers in field order, nested tuples depth first, as floats (bools as 0/1):
+    what a context array holds for :func:`auv_mj.native.compile.load_view` to read back."""
+    if isinstance(value, tuple):
+        out: list[float] = []
+        for item in value:
+            out += flatten(item)
+        return out
+    if isinstance(value, bool | int | float):
+        return [float(value)]
+    raise TypeError(f"a view in a context array holds numbers only, not {type(value).__name__}")
