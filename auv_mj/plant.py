@@ -879,6 +879,19 @@ def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, f
     )
 
 
+def free_body_velocity(rot, qvel) -> tuple[float, float, float, float, float, float]:
+    """nu = (u, v, w, p, q, r) of a free joint's body from its body-to-world rotation ``rot``
+    (3 x 3, row-major, flat) and its qvel (MuJoCo's: the linear velocity in the world frame,
+    the angular velocity in the body frame): (R^T qvel[:3], qvel[3:])."""
+    v0, v1, v2 = qvel[0], qvel[1], qvel[2]
+    return (
+        rot[0] * v0 + rot[3] * v1 + rot[6] * v2,
+        rot[1] * v0 + rot[4] * v1 + rot[7] * v2,
+        rot[2] * v0 + rot[5] * v1 + rot[8] * v2,
+        qvel[3], qvel[4], qvel[5],
+    )  # fmt: skip
+
+
 def rotation_to_euler(rot) -> tuple[float, float, float]:
     """(phi, theta, psi) of a body-to-NED rotation matrix (rows indexable), ZYX."""
     theta = -math.asin(min(max(rot[2][0], -1.0), 1.0))
@@ -970,10 +983,16 @@ class SixDofPlant(GeneralPlant):
 
     @property
     def state6(self) -> SixDofState:
-        """Position, attitude, body velocity, fin angles and rpm (:class:`SixDofState`)."""
-        qpos, nu = self.state
+        """Position, attitude, body velocity, fin angles and rpm (:class:`SixDofState`): the
+        Euler angles of qpos's quaternion, the body velocity of the free joint's qvel
+        (:func:`free_body_velocity`, with the rotation of the normalised quaternion, as
+        MuJoCo's kinematics build it)."""
+        qpos = self.data.qpos.tolist()
         rot = _quat_to_rotation(qpos[3:7])
         phi, theta, psi = rotation_to_euler(rot)
+        unit = np.array(qpos[3:7])
+        mujoco.mju_normalize4(unit)
+        nu = free_body_velocity(sum(_quat_to_rotation(unit), []), self.data.qvel.tolist())
         act = self.data.act
         rpm = min(max(float(self._ctrl[self._prop]), -self.hydrodynamics.rpm_max),
                   self.hydrodynamics.rpm_max)  # fmt: skip

@@ -7,8 +7,8 @@ Rows, each the best of N repetitions, interleaved (this machine is shared: read 
 which come from the same moments, rather than the absolute times):
 
 - ``floor``: bare ``mj_step`` in MuJoCo's own loop (``nstep``), Case 1's model and step;
-- ``ct``: Case 1's closed loop (CT), no sinks, compiled (``RunResult.wall_time``);
-- ``ct_sinks``: the same with the CSV and figure-series sinks ``auv-mj run`` streams to
+- ``case1``: Case 1's closed loop (CT), no sinks, compiled (``RunResult.wall_time``);
+- ``case1_sinks``: the same with the CSV and figure-series sinks ``auv-mj run`` streams to
   (what ``metrics.json``'s ``wall_time`` measures, without the recording);
 - ``los_pid``: ``examples/los_pid.toml`` (a user's controller, outside the package), no sinks;
 - ``current``: ``case1_current`` (an ocean current: the Python engine), no sinks;
@@ -99,8 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     n = round(case1.t_end / case1.timestep)
     rows = {
         "floor": lambda: floor(case1, n),
-        "ct": lambda: closed(case1),
-        "ct_sinks": lambda: closed(case1, sinks=True),
+        "case1": lambda: closed(case1),
+        "case1_sinks": lambda: closed(case1, sinks=True),
         "los_pid": lambda: closed(los),
         "current": lambda: closed(current),
         "floor6": lambda: floor(six, 6000),
@@ -124,10 +124,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:<10} {value:9.3f}")
     print()
     ratios = (
-        ("los_pid / ct (per step, compiled)", us["los_pid"] / us["ct"], 1.5),
-        ("case1_current / case1", us["current"] / us["ct"], 1.5),
-        ("case1 with sinks / floor", us["ct_sinks"] / us["floor"], 1.5),
-        ("case1 without sinks / floor", us["ct"] / us["floor"], 1.3),
+        ("los_pid / ct (per step, compiled)", us["los_pid"] / us["case1"], 1.5),
+        ("case1_current / case1", us["current"] / us["case1"], 1.5),
+        ("case1 with sinks / floor", us["case1_sinks"] / us["floor"], 1.5),
+        ("case1 without sinks / floor", us["case1"] / us["floor"], 1.3),
         ("case1_6dof / floor RK4", us["six"] / us["floor6"], 1.5),
     )
     for label, value, target in ratios:

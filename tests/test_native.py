@@ -5,11 +5,9 @@ of every built-in scenario agree byte for byte (including how they stop: diverge
 reset, stop(), a full block), with threads and next to Python-engine simulations in the same
 process, and a user's controller runs compiled or says why not.
 
-The planar engines round identically (the same functions, no fastmath, and the two
-tracking-error columns filled with CPython's own hypot), so those checks are exact. The
-exception is the 6-DOF vehicle, whose general hydrodynamics solve is numpy and LAPACK in
-Python and numba's linear algebra when compiled: its handler agrees to 1e-12 relative per
-evaluation and its closed loop to SIX_DOF_RTOL per whole run.
+The engines round identically, the 6-DOF vehicle's included (the same functions, no
+fastmath, and the two tracking-error columns filled with CPython's own hypot), so every check
+here is exact: a change that breaks the order of an operation fails them.
 """
 
 from __future__ import annotations
@@ -196,9 +194,8 @@ def _free_hull(tmp_path, engine: str) -> Plant:
 
 
 def test_the_compiled_general_handler_equals_the_python_one(tmp_path):
-    """The 6-DOF handler (a free-joint hull, any orientation): the compiled solve is written
-    out over flat arrays where the Python one calls numpy and LAPACK, so the two agree to
-    rounding (1e-12 relative), not bit for bit."""
+    """The general handler (a free-joint hull, any orientation): both engines run the solve
+    of auv_mj.added_mass, so they agree bit for bit at random states."""
     plants = {e: _free_hull(tmp_path, e) for e in ("python", "native")}
     rng = np.random.default_rng(5)
     for k in range(400):
@@ -226,8 +223,7 @@ def test_the_compiled_general_handler_equals_the_python_one(tmp_path):
                 assert plant.hydro_engine == "native"
                 CALLBACK(plant.model._address, plant.data._address)
             out.append(plant.data.qfrc_passive - before)
-        scale = np.max(np.abs(out[0])) + 1.0
-        np.testing.assert_allclose(out[1], out[0], rtol=0, atol=1e-12 * scale)
+        np.testing.assert_array_equal(out[1], out[0])
 
 
 def test_a_free_hull_run_agrees_on_both_engines(tmp_path):
@@ -241,7 +237,7 @@ def test_a_free_hull_run_agrees_on_both_engines(tmp_path):
         with plant:
             plant.step(2000)  # 20 s of RK4 at 10 ms
         runs.append(np.concatenate((plant.data.qpos, plant.data.qvel)))
-    np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(runs[1], runs[0])
 
 
 def test_the_compiled_loop_refuses_a_general_plant_its_hydrodynamics_serve(tmp_path):
@@ -316,19 +312,13 @@ def test_a_short_run_is_identical_on_both_engines(name):
 @pytest.mark.parametrize("name", builtin_names())
 def test_every_builtin_scenario_is_identical_on_both_engines(name):
     python, compiled = _both(name)
-    # the compiled loop has no currents yet: those scenarios take the Python loop. The 6-DOF
-    # vehicle's take the compiled loop and agree to SIX_DOF_RTOL, not bytes (its hydrodynamics
-    # solve rounds differently on the two engines, see _assert_close)
+    # the compiled loop has no currents yet: those scenarios take the Python loop
     sc = builtin(name)
     expected = simulation.loop_engine(sc)
     assert expected == ("python" if sc.has_current else "native")
     assert compiled.engine[0] == expected
     assert (compiled.engine_reason == "") == (expected == "native")
-    if sc.six_dof is None:
-        _assert_same(python, compiled)
-    else:
-        _assert_close(python, compiled, SIX_DOF_FULL_RTOL)
-        _assert_close(python, compiled, SIX_DOF_STATE_RTOL, columns=SIX_DOF_STATE)
+    _assert_same(python, compiled)
 
 
 def test_rk4_clamped_and_noise_free_variants_are_identical():
@@ -383,10 +373,7 @@ def test_stop_and_blocks_fall_on_the_same_steps(name, log_interval):
     python, compiled = runs
     assert compiled.engine[0] == "native"
     assert python.status == "interrupted" and python.steps == 36 * simulation.POLL_STEPS
-    if name == "case1":  # the planar engines write the same bytes, the 6-DOF ones to 1e-12
-        _assert_same(python, compiled)
-    else:
-        _assert_close(python, compiled)
+    _assert_same(python, compiled)
     sizes = [[len(b["t"]) for b in blocks[e]] for e in blocks]
     assert sizes[0] == sizes[1] and sizes[0][0] == simulation.BLOCK_ROWS
 
@@ -581,7 +568,7 @@ def test_the_compiled_6dof_handler_equals_the_python_one():
         assert plants["native"].hydro_engine == "native"
         assert np.array_equal(native_[2], python[2]) and np.array_equal(native_[3], python[3])
         for a, b in zip(native_[:2], python[:2], strict=True):
-            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * (np.max(np.abs(b)) + 1.0))
+            np.testing.assert_array_equal(a, b)
 
 
 def _six_dof_run(plant: Plant, seconds: float) -> np.ndarray:
@@ -608,7 +595,7 @@ def test_a_6dof_run_agrees_on_both_engines():
     runs = [_six_dof_run(_six_dof(e), 60.0) for e in ("python", "native")]
     assert np.abs(runs[0][:, 2]).max() > 1.0  # it dived or climbed: the fins did something
     np.testing.assert_array_equal(runs[0][-1, -2:], (0.2, -0.1))
-    np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9, atol=1e-11)
+    np.testing.assert_array_equal(runs[1], runs[0])
 
 
 def test_a_6dof_plant_with_what_the_compiled_handler_lacks_steps_in_python():
@@ -630,59 +617,11 @@ def test_a_6dof_plant_with_what_the_compiled_handler_lacks_steps_in_python():
     assert plant.hydro_engine == "native"
 
 
-# --- the 6-DOF closed loop: auv_mj.horizontal6 compiled (loop.advance6) -----------------------
+# --- the 6-DOF closed loop: auv_mj.horizontal6 compiled (loop.six_dof_driver) --------------
 #
-# The compiled 6-DOF loop flies the same HorizontalView as the Python loop, but the two do not
-# round alike: the general hydrodynamics solve is numpy and LAPACK in Python and written out
-# in the compiled handler, and the Python state read goes through MuJoCo's body Jacobian where
-# the compiled one rotates qvel by R^T. So whole runs agree to a tolerance, not bytes: every
-# logged column within SIX_DOF_RTOL of its largest magnitude (plus 1), the totals likewise.
-# Measured over 60 s: about 1e-12 relative in every column of case1_6dof and case2_6dof.
-
-# Over a whole 628 s run the differences grow: the continuous state stays within 1e-6 (measured
-# 4e-7 for the roll rate p of case1_6dof, 1e-8 for x), but where the pitch command chatters at
-# its clamp and the rpm at its limit, a sample the two engines put on either side of the bound
-# differs by up to 6e-5 of the column's range (theta_d, rpm, tau_u of case1_6dof; case2_6dof
-# stays within 1e-8 everywhere).
-SIX_DOF_RTOL = 1e-9
-SIX_DOF_FULL_RTOL = 1e-3
-SIX_DOF_STATE_RTOL = 1e-6
-SIX_DOF_STATE = ("x", "y", "psi", "u", "v", "r", "z", "phi", "theta", "w", "p", "q")
-
-
-def _assert_close(
-    python, compiled, rtol: float = SIX_DOF_RTOL, message: bool = True, columns=None
-) -> None:
-    """Same status, steps, message (unless ``message`` is False) and limit times; the total
-    variations within ``rtol``; every logged column (or those named) within ``rtol`` of its
-    largest magnitude plus 1."""
-    assert (compiled.status, compiled.steps) == (python.status, python.steps)
-    assert compiled.message == python.message or not message
-    assert compiled.limit_time == python.limit_time
-    np.testing.assert_allclose(compiled.total_variation, python.total_variation, rtol=rtol)
-    assert python.columns.keys() == compiled.columns.keys()
-    for name, values in python.columns.items():
-        if columns is not None and name not in columns:
-            continue
-        other = compiled.columns[name]
-        assert other.shape == values.shape, name
-        scale = np.max(np.abs(values), initial=0.0) + 1.0
-        assert np.max(np.abs(other - values), initial=0.0) <= rtol * scale, name
-
-
-depth_ = st.builds(
-    lambda z, kz, kiz, tmax, kth, kq, umin: _depth_params()(
-        depth=z, k_z=kz, k_iz=kiz, theta_max=tmax, k_theta=kth, k_q=kq, u_min=umin
-    ),
-    st.floats(0.0, 50.0), st.floats(0.01, 2.0), st.sampled_from([0.0, 0.01, 0.5]),
-    st.floats(0.05, 1.0), st.floats(0.1, 5.0), st.floats(0.0, 3.0), st.floats(0.01, 1.0),
-)  # fmt: skip
-
-
-def _depth_params():
-    from auv_mj.controllers.depth import DepthParams
-
-    return DepthParams
+# The compiled 6-DOF loop flies the same HorizontalView with the same functions as the Python
+# loop (the state read of plant.free_body_velocity, the general handler's solve of
+# auv_mj.added_mass in plain loops), so whole runs agree byte for byte.
 
 
 def test_the_compiled_state_read_equals_state6():
@@ -705,7 +644,7 @@ def test_the_compiled_state_read_equals_state6():
         s = plant.state6
         got = state6(plant.data.qpos, plant.data.qvel, work)
         assert got[:6] == (s.x, s.y, s.z, s.phi, s.theta, s.psi)
-        np.testing.assert_allclose(got[6:], (s.u, s.v, s.w, s.p, s.q, s.r), rtol=0, atol=1e-14)
+        assert got[6:] == (s.u, s.v, s.w, s.p, s.q, s.r)
 
 
 def test_the_compiled_6dof_handler_applies_eq40_as_the_python_one():
@@ -740,7 +679,7 @@ def test_the_compiled_6dof_handler_applies_eq40_as_the_python_one():
             out.append((plant.data.qacc.copy(), plant.data.qfrc_passive.copy()))
         assert plants["native"].hydro_engine == "native"
         for a, b in zip(out[1], out[0], strict=True):
-            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * (np.max(np.abs(b)) + 1.0))
+            np.testing.assert_array_equal(a, b)
     native_plant = plants["native"]
     dist = Disturbance(DisturbanceParams(), native_plant.params, 10.0)
     native_plant.set_disturbance(PlanarDisturbance(dist))
@@ -777,15 +716,15 @@ def test_a_6dof_run_on_the_compiled_loop_agrees_with_the_python_loop(name, alloc
     python, compiled = runs["python"], runs["native"]
     assert python.engine == ("python", "python") and compiled.engine == ("native", "native")
     assert python.status == "ok"
-    _assert_close(python, compiled)
+    _assert_same(python, compiled)
     a, b = views["python"][1], views["native"][1]
     left = [
         (v._psi, v.autopilot.integral, v.autopilot.theta_d, v._rudder_cmd,
          *v.plant.hydro.fin_command, *v.plant.hydro.ideal)
         for v in (a, b)
     ]  # fmt: skip
-    np.testing.assert_allclose(left[1], left[0], rtol=SIX_DOF_RTOL, atol=1e-12)
-    assert b.state == pytest.approx(a.state, rel=1e-9, abs=1e-12)
+    assert left[1] == left[0]
+    assert b.state == a.state
 
 
 def test_the_6dof_loop_diverges_and_fails_as_the_python_loop_does():
@@ -795,7 +734,7 @@ def test_the_6dof_loop_diverges_and_fails_as_the_python_loop_does():
     python, compiled = _both("case1_6dof", ("controller.K1", 1e6), ("t_end", 5.0))
     assert python.status == "diverged" and "command ran away" in python.message
     assert compiled.engine == ("native", "native")
-    _assert_close(python, compiled)
+    _assert_same(python, compiled)
     errors = []
     for engine in ("python", "native"):
         sc = builtin(
@@ -812,8 +751,8 @@ def test_the_6dof_loop_diverges_and_fails_as_the_python_loop_does():
     head = str(a).split("delta_s = ")[0]
     assert head.startswith("simulation failed at t = ") and str(b).startswith(head)
     stern = [float(str(e).split("delta_s = ")[1]) for e in errors]
-    assert stern[1] == pytest.approx(stern[0], rel=1e-9) and abs(stern[0]) >= 1e9
-    _assert_close(a.result, b.result, message=False)  # the messages: compared above
+    assert stern[1] == stern[0] and abs(stern[0]) >= 1e9
+    _assert_same(a.result, b.result)
 
 
 def test_the_compiled_loop_refuses_what_it_cannot_fly_on_the_6dof_vehicle():

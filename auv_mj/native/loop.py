@@ -55,7 +55,7 @@ from auv_mj.native.compile import (
     mju_quat2Mat,
 )
 from auv_mj.native.views import view
-from auv_mj.plant import rotation_to_euler
+from auv_mj.plant import free_body_velocity, rotation_to_euler
 from auv_mj.signals import unwrap_to
 
 # codes a driver returns
@@ -104,9 +104,47 @@ def _write_row(buf, rows, head, values, extra):
     return _put(row, _put(row, _put(row, 0, head), values), extra)
 
 
+def _mujoco_reset(d, warned):
+    """Whether MuJoCo has reset the state since the run began (it does when it finds a
+    position or an acceleration unstable: a warning, no error)."""
+    return int32_at(d + BAD_QPOS_OFFSET) + int32_at(d + BAD_QACC_OFFSET) != warned
+
+
+def _commander(control, sample):
+    """The step's controller part with these components: sample the path, latch eq. (40)'s
+    noise into the hydrodynamics' context, step the controller, clamp its command."""
+
+    def command(t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits):
+        ref = sample(path, t)
+        i = noise_index(t, ts, noise.shape[0] - 1)
+        held = (noise[i, 0], noise[i, 1], noise[i, 2])
+        ctx[hydro.NOISE], ctx[hydro.NOISE + 1], ctx[hydro.NOISE + 2] = held
+        raw, cstate, info = control(ctl, meas, ref, cstate, params, dt)
+        tau_u, tau_r = clamp(raw[0], raw[1], limits)
+        return ref, held, cstate, info, tau_u, tau_r
+
+    return command
+
+
+def _logger(log):
+    """A logged row with this ``log``: the loop's columns (the true disturbance of eq. (40)
+    at the measured velocity), the controller's, then ``extra``; returns how many columns
+    it wrote."""
+
+    def row(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist, vehicle, ctl, info,
+            params, extra):  # fmt: skip
+        tau_d = disturbance(t, (meas[3], meas[4], meas[5]), dist, vehicle, held)
+        values = log(ctl, info, params, LogContext(t, meas, ref, tau_d, vehicle))
+        head = loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d)
+        return _write_row(buf, rows, head, values, extra)
+
+    return row
+
+
 def planar_driver(control, log, sample):
     """The compiled loop over the planar hull for these components (:func:`pure.bind` forms
     of the controller's ``step`` and ``log`` and the trajectory's ``sample``)."""
+    command, logged = _commander(control, sample), _logger(log)
 
     def advance(
         m, d, step_first, k, n_steps, return_at, dt, log_every,
@@ -118,7 +156,6 @@ def planar_driver(control, log, sample):
         the end, or a divergence. Returns (k, rows, code, cstate, acc); ``out`` holds the
         state or command that diverged."""
         mp, dp = as_pointer(m), as_pointer(d)
-        last = noise.shape[0] - 1
         stepping = step_first
         while True:
             if stepping:
@@ -132,17 +169,13 @@ def planar_driver(control, log, sample):
             r = qvel[2]
             u, v = body_velocity(psi, qvel[0], qvel[1])
             meas = (x, y, psi, u, v, r)
-            # MuJoCo resets the state when it finds it unstable (a warning, no error)
-            reset = int32_at(d + BAD_QPOS_OFFSET) + int32_at(d + BAD_QACC_OFFSET) != warned
+            reset = _mujoco_reset(d, warned)
             if not state_ok(u, v, r) or reset:
                 out[0], out[1], out[2], out[3], out[4], out[5] = meas
                 return k, rows, RESET if reset else DIVERGED, cstate, acc
-            ref = sample(path, t)
-            i = noise_index(t, ts, last)
-            held = (noise[i, 0], noise[i, 1], noise[i, 2])
-            ctx[hydro.NOISE], ctx[hydro.NOISE + 1], ctx[hydro.NOISE + 2] = held
-            command, cstate, info = control(ctl, meas, ref, cstate, params, dt)
-            tau_u, tau_r = clamp(command[0], command[1], limits)
+            ref, held, cstate, info, tau_u, tau_r = command(
+                t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits
+            )
             if not command_ok(tau_u, tau_r):
                 out[0], out[1] = tau_u, tau_r
                 return k, rows, RUNAWAY, cstate, acc
@@ -151,10 +184,9 @@ def planar_driver(control, log, sample):
             acc = accumulate(acc, tau_u, tau_r, caps)
             full = False
             if k % log_every == 0:
-                tau_d = disturbance(t, (u, v, r), dist, vehicle, held)
-                values = log(ctl, info, params, LogContext(t, meas, ref, tau_d, vehicle))
-                head = loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d)
-                if _write_row(buf, rows, head, values, ()) != buf.shape[1]:
+                written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                 vehicle, ctl, info, params, ())  # fmt: skip
+                if written != buf.shape[1]:
                     return k, rows, BAD_LOG, cstate, acc
                 rows += 1
                 full = rows == buf.shape[0]
@@ -168,20 +200,16 @@ def _state6(qpos, qvel, work):
     """(x, y, z, phi, theta, psi, u, v, w, p, q, r) of ``SixDofPlant.state6`` from a free
     joint's qpos (position, quaternion) and qvel (world linear, body angular velocity): the
     Euler angles by :func:`auv_mj.plant.rotation_to_euler` of ``mju_quat2Mat`` of qpos's
-    quaternion, as ``state6`` computes them, and the body velocity (R^T qvel[:3], qvel[3:])
-    with R from the normalised quaternion, as ``mj_kinematics`` builds xmat for
-    ``GeneralPlant.state``'s Jacobian (equal to its ``J qvel`` to rounding)."""
+    quaternion and :func:`auv_mj.plant.free_body_velocity` with R from the normalised
+    quaternion, as ``state6`` computes them."""
     raw, rot, unit = work[0:9], work[9:18], work[18:22]
     mju_quat2Mat(as_pointer(raw.ctypes.data), as_pointer(qpos.ctypes.data + 24))
     phi, theta, psi = rotation_to_euler(raw.reshape((3, 3)))
     unit[0], unit[1], unit[2], unit[3] = qpos[3], qpos[4], qpos[5], qpos[6]
     mju_normalize4(as_pointer(unit.ctypes.data))
     mju_quat2Mat(as_pointer(rot.ctypes.data), as_pointer(unit.ctypes.data))
-    v0, v1, v2 = qvel[0], qvel[1], qvel[2]
-    u = rot[0] * v0 + rot[3] * v1 + rot[6] * v2
-    v = rot[1] * v0 + rot[4] * v1 + rot[7] * v2
-    w = rot[2] * v0 + rot[5] * v1 + rot[8] * v2
-    return qpos[0], qpos[1], qpos[2], phi, theta, psi, u, v, w, qvel[3], qvel[4], qvel[5]
+    u, v, w, p, q, r = free_body_velocity(rot, qvel)
+    return qpos[0], qpos[1], qpos[2], phi, theta, psi, u, v, w, p, q, r
 
 
 WORK_SIZE = 22  # _state6's scratch: two rotations (9 each), a unit quaternion
@@ -191,6 +219,7 @@ def six_dof_driver(control, log, sample, allocate):
     """:func:`planar_driver` on a 6-DOF vehicle through its
     :class:`auv_mj.horizontal6.HorizontalView`; ``allocate`` is the :func:`pure.bind` form
     of the view's allocation's ``apply``."""
+    command, logged = _commander(control, sample), _logger(log)
 
     def advance6(
         m, d, step_first, k, n_steps, return_at, dt, log_every,
@@ -206,7 +235,6 @@ def six_dof_driver(control, log, sample, allocate):
         :data:`BAD_INPUT` (``out`` = rpm, rudder and stern commands) where
         ``SixDofPlant.set_input`` would raise."""
         mp, dp = as_pointer(m), as_pointer(d)
-        last = noise.shape[0] - 1
         prop, act_r, act_s = ids[0], ids[1], ids[2]
         stepping = step_first
         while True:
@@ -222,16 +250,13 @@ def six_dof_driver(control, log, sample, allocate):
             delta_r, delta_s = act[act_r], act[act_s]
             rpm = min(max(ctrl[prop], -six.rpm_max), six.rpm_max)
             meas = (x, y, psi, u, v, r)
-            reset = int32_at(d + BAD_QPOS_OFFSET) + int32_at(d + BAD_QACC_OFFSET) != warned
+            reset = _mujoco_reset(d, warned)
             if not state_ok(u, v, r) or reset:
                 out[0], out[1], out[2], out[3], out[4], out[5] = meas
                 return k, rows, RESET if reset else DIVERGED, cstate, acc, pilot, psi, rudder_cmd
-            ref = sample(path, t)
-            i = noise_index(t, ts, last)
-            held = (noise[i, 0], noise[i, 1], noise[i, 2])
-            ctx[hydro.NOISE], ctx[hydro.NOISE + 1], ctx[hydro.NOISE + 2] = held
-            command, cstate, info = control(ctl, meas, ref, cstate, params, dt)
-            tau_u, tau_r = clamp(command[0], command[1], limits)
+            ref, held, cstate, info, tau_u, tau_r = command(
+                t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits
+            )
             if not command_ok(tau_u, tau_r):
                 out[0], out[1] = tau_u, tau_r
                 return k, rows, RUNAWAY, cstate, acc, pilot, psi, rudder_cmd
@@ -251,15 +276,14 @@ def six_dof_driver(control, log, sample, allocate):
             acc = accumulate(acc, tau_u, tau_r, caps)
             full = False
             if k % log_every == 0:
-                tau_d = disturbance(t, (u, v, r), dist, vehicle, held)
-                values = log(ctl, info, params, LogContext(t, meas, ref, tau_d, vehicle))
-                head = loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d)
                 extra = (z, depth.depth, phi, theta, pilot.theta_d, w, p, q,
                          delta_r, delta_s, rudder_cmd, rpm)  # fmt: skip
                 if view_log:
-                    written = _write_row(buf, rows, head, values, extra)
+                    written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                     vehicle, ctl, info, params, extra)  # fmt: skip
                 else:
-                    written = _write_row(buf, rows, head, values, ())
+                    written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                     vehicle, ctl, info, params, ())  # fmt: skip
                 if written != buf.shape[1]:
                     return k, rows, BAD_LOG, cstate, acc, pilot, psi, rudder_cmd
                 rows += 1
