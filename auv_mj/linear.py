@@ -42,7 +42,7 @@ except ModuleNotFoundError as exc:  # pragma: no cover - the extra is missing
         "auv_mj.linear needs python-control: pip install 'auv-mj[control]' (or control>=0.10)"
     ) from exc
 
-from auv_mj import dynamics
+from auv_mj import dynamics, vehicles
 from auv_mj.params import REMUS100, VehicleParams
 
 STATES = ("x", "y", "psi", "u", "v", "r")
@@ -183,3 +183,93 @@ def yaw_sway(sys: control.NonlinearIOSystem, speed: float, params: dict | None =
     A = np.asarray(lin.A)[np.ix_(idx, idx)]
     B = np.asarray(lin.B)[idx][:, [INPUTS.index("tau_r")]]
     return YawSway(float(speed), A, B, np.linalg.eigvals(A))
+
+
+# --- the 6-DOF vehicle ------------------------------------------------------------------------
+
+STATES6 = ("u", "v", "w", "p", "q", "r", "phi", "theta")
+INPUTS6 = ("rpm", "delta_r", "delta_s")
+SWAY_YAW = ("v", "r")
+
+
+def trim_rpm6(six, speed: float) -> float:
+    """The propeller speed (rpm) whose thrust k_thrust n|n| balances the axial drag
+    X_u u + X_uu u|u| at surge speed ``speed`` (m/s) of a :class:`auv_mj.params6.SixDofParams`."""
+    drag = -(six.X_u * speed + six.X_uu * speed * abs(speed))
+    return math.copysign(math.sqrt(abs(drag) / six.k_thrust), drag)
+
+
+def linearize6(vehicle: object = "remus100_6dof", speed: float = 1.5, eps: float = 1e-7):
+    """The 6-DOF model linearised about straight and level running at surge speed ``speed``
+    (m/s), as a ``control.StateSpace`` with named signals: states :data:`STATES6` (the body
+    velocity and the roll and pitch angles, the ones the velocity dynamics depend on), inputs
+    :data:`INPUTS6` (rpm and the fins' actual angles, rad: the servo is left out), outputs the
+    states. ``vehicle``: a registered 6-DOF vehicle's name, a :class:`auv_mj.vehicles.Vehicle`
+    or a :class:`auv_mj.params6.SixDofParams`.
+
+    The model is :func:`auv_mj.dynamics6.body_acceleration` (Fossen's matrix form of the
+    plant, M = M_RB + M_A coupling every axis), differentiated by central differences of step
+    ``eps`` at nu = (speed, 0, ...), phi = theta = 0, fins at 0 and the trim rpm
+    (:func:`trim_rpm6`); the Euler-angle rates there are p and q. The buoyancy margin B - W
+    (3.3 N for the REMUS 100) is left unbalanced: an operating point, not an equilibrium of
+    the heave and pitch states."""
+    from auv_mj import dynamics6  # the analytic model imports SciPy: only when asked
+
+    six = _six(vehicle)
+    x0 = np.array((speed, 0, 0, 0, 0, 0, 0, 0), dtype=float)
+    u0 = np.array((trim_rpm6(six, speed), 0.0, 0.0))
+
+    def f(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        quat = dynamics6.quat_from_euler(x[6], x[7], 0.0)
+        inputs = dynamics6.Inputs6(rpm=u[0])
+        nu_dot = dynamics6.body_acceleration(x[:6], quat, u[1:], inputs, six)
+        phi, theta = x[6], x[7]
+        p, q, r = x[3:6]
+        phi_dot = p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(theta)
+        theta_dot = q * math.cos(phi) - r * math.sin(phi)
+        return np.concatenate((nu_dot, (phi_dot, theta_dot)))
+
+    def jacobian(g, z0: np.ndarray) -> np.ndarray:
+        cols = []
+        for i in range(len(z0)):
+            dz = np.zeros_like(z0)
+            dz[i] = eps * max(1.0, abs(z0[i]))
+            cols.append((g(z0 + dz) - g(z0 - dz)) / (2 * dz[i]))
+        return np.column_stack(cols)
+
+    A = jacobian(lambda x: f(x, u0), x0)
+    B = jacobian(lambda u: f(x0, u), u0)
+    return control.ss(
+        A, B, np.eye(len(STATES6)), np.zeros((len(STATES6), len(INPUTS6))),
+        states=list(STATES6), inputs=list(INPUTS6), outputs=list(STATES6),
+        name="linear6",
+    )  # fmt: skip
+
+
+def sway_yaw6(vehicle: object = "remus100_6dof", speed: float = 1.5) -> YawSway:
+    """The sway-yaw subsystem (states v, r; input the rudder angle, rad) at surge speed
+    ``speed``: the classical directional-stability analysis, with the roll, heave and pitch
+    couplings of M left out. From :func:`linearize6`'s A and B, the generalised forces'
+    Jacobian J = M A (M = M_RB + M_A: the (v, r) rows and columns of the linearised
+    hydrodynamic and Coriolis forces, the rigid body's -m u r included), then
+    M_vr^-1 J_vr with M_vr the (v, r) block of M. Today's ``remus100_6dof`` has eigenvalues
+    -2.27 and +0.996 1/s at 1.5 m/s (directionally unstable; docs/6dof.md)."""
+    six = _six(vehicle)
+    lin = linearize6(six, speed)
+    mass = np.asarray(six.rigid_mass) + np.asarray(six.added_mass)
+    idx = [STATES6.index(s) for s in SWAY_YAW]
+    block = mass[np.ix_(idx, idx)]
+    forces_x = mass @ np.asarray(lin.A)[:6, :6]
+    forces_u = mass @ np.asarray(lin.B)[:6]
+    A = np.linalg.solve(block, forces_x[np.ix_(idx, idx)])
+    B = np.linalg.solve(block, forces_u[idx][:, [INPUTS6.index("delta_r")]])
+    return YawSway(float(speed), A, B, np.linalg.eigvals(A))
+
+
+def _six(vehicle: object):
+    """The :class:`auv_mj.params6.SixDofParams` of a registered name, a Vehicle or itself."""
+    six = getattr(vehicles.resolve(vehicle) if isinstance(vehicle, str) else vehicle,
+                  "hydrodynamics", vehicle)  # fmt: skip
+    if six is None:
+        raise ValueError(f"vehicle {vehicle!r} is not a 6-DOF vehicle")
+    return six

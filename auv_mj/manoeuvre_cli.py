@@ -1,16 +1,19 @@
 """``auv-mj manoeuvre``: fly a standard manoeuvre of the 6-DOF vehicle and measure it.
 
-    auv-mj manoeuvre NAME [--out DIR] [--set KEY=VALUE ...] [--engine python|native] [--force]
+    auv-mj manoeuvre NAME [--vehicle V] [--out DIR] [--set KEY=VALUE ...]
+                          [--engine python|native] [--force]
     auv-mj manoeuvre --list
 
 NAME is a registered manoeuvre (:mod:`auv_mj.manoeuvres`: ``turning_circle``, ``zigzag``);
 ``--set`` overrides one of its parameters (``--list`` shows them with their defaults and
-units), e.g. ``--set rudder_deg=30 --set rpm=1200``. Writes into DIR (default
-``runs/manoeuvre_<NAME>``): ``<NAME>.csv`` (the time series, :data:`auv_mj.manoeuvres.COLUMNS`,
-SI units, angles in rad, t = 0 at the execute), ``<NAME>.png`` (the path in the horizontal
-plane with the metrics marked, heading and rudder against time, depth, pitch and roll) and,
-last, ``metrics.json`` (the ITTC metrics, the resolved parameters, how it ran); prints the
-metrics.
+units), e.g. ``--set rudder_deg=30 --set rpm=1200``; ``--vehicle V`` flies a registered 6-DOF
+vehicle other than ``remus100_6dof`` (the same as ``--set vehicle=V``; e.g. the variants
+``remus100_6dof_crossflow``, ``remus100_6dof_fodrea``, ``remus100_6dof_fin136``). Writes into
+DIR (default ``runs/manoeuvre_<NAME>``): ``<NAME>.csv`` (the time series,
+:data:`auv_mj.manoeuvres.COLUMNS`, SI units, angles in rad, t = 0 at the execute),
+``<NAME>.png`` (the path in the horizontal plane with the metrics marked, heading and rudder
+against time, depth, pitch and roll) and, last, ``metrics.json`` (the ITTC metrics, the
+resolved parameters, how it ran); prints the metrics.
 
 Every file is written under a temporary name and renamed when complete; the folder is owned
 as by ``auv-mj run`` (:mod:`auv_mj.outdir`: one writer, ``--force`` replaces what a previous
@@ -55,6 +58,9 @@ PROG = "auv-mj manoeuvre"
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0].replace("``", ""))
     p.add_argument("name", nargs="?", help="the manoeuvre: " + ", ".join(manoeuvres.names()))
+    p.add_argument(
+        "--vehicle", help="a registered 6-DOF vehicle (default remus100_6dof; = --set vehicle=V)"
+    )
     p.add_argument("--out", type=Path, help="output folder (default: runs/manoeuvre_<NAME>)")
     p.add_argument(
         "--set",
@@ -100,7 +106,8 @@ def _main(args) -> int:
             "their keys)"
         )
     try:  # everything is validated before the output folder is touched
-        params = manoeuvres.resolve(args.name, args.overrides)
+        chosen = [("vehicle", args.vehicle)] if args.vehicle is not None else []
+        params = manoeuvres.resolve(args.name, [*chosen, *args.overrides])
         manoeuvres.check_limits(params, *manoeuvres.vehicle_limits(params.vehicle))
     except manoeuvres.ManoeuvreError as exc:
         raise InputError(str(exc)) from None

@@ -21,6 +21,18 @@ with its value and its source. ``models/remus100/vehicle.toml`` is the reference
     [coefficients]                          # every field of VehicleParams, nothing else
     m = { value = 30.58, source = "seed paper Sec. 6; ..." }
 
+A *variant* is a folder whose ``vehicle.toml`` names another vehicle folder in ``variant_of``
+and gives only ``name``, ``description`` and, in ``[hydrodynamics]``, the coefficients it
+changes (each with its value and source): it flies the other's MJCF, mesh, joints, actuators
+and nominal model, with the other's coefficients where it gives none (e.g.
+``models/remus100_6dof_crossflow/``)::
+
+    name = "remus100_6dof_crossflow"
+    description = "..."
+    variant_of = "../remus100_6dof"
+    [hydrodynamics]
+    Y_vv = { value = -133.4, source = "..." }
+
 Every ``models/*/vehicle.toml`` (under :func:`auv_mj.paths.models_dir`) is registered on
 first use; :func:`register` adds a user's own folder from the Python API. :func:`get` finds
 one by name, :func:`names` lists them. Pure: reading a vehicle never imports MuJoCo; that
@@ -30,6 +42,7 @@ and, for every registered vehicle, by ``tests/test_vehicles.py``.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -58,7 +71,10 @@ _KEYS: dict[str, tuple[type, bool, str]] = {
     "coefficients": (dict, False, "a table of every VehicleParams coefficient"),
     "nominal": (str, False, "the folder (relative) of a vehicle whose [coefficients] to use"),
     "hydrodynamics": (dict, False, "a table of every 6-DOF coefficient (auv_mj.params6)"),
+    "variant_of": (str, False, "the folder (relative) of a 6-DOF vehicle this one varies"),
 }
+_VARIANT_KEYS = ("name", "description", "variant_of", "hydrodynamics")
+"""The keys a variant may give: the rest is its ``variant_of`` vehicle's."""
 _ACTUATOR_KEYS = {
     "name": "the MJCF actuator's name",
     "meaning": "what the input is physically (e.g. 'surge force along body x')",
@@ -195,6 +211,8 @@ def from_folder(folder: str | Path) -> Vehicle:
             raise ValueError(
                 f"{path}: unknown key '{key}'{suggest(key, _KEYS)}; allowed: {', '.join(_KEYS)}"
             )
+    if "variant_of" in table:
+        return _variant(table, path)
     for key, (kind, required, what) in _KEYS.items():
         if key not in table:
             if required:
@@ -202,12 +220,9 @@ def from_folder(folder: str | Path) -> Vehicle:
             continue
         if not isinstance(table[key], kind):
             raise ValueError(f"{path}: {key} must be {what}, got {table[key]!r}")
-    name = table["name"]
-    if not _NAME.match(name):
-        raise ValueError(f"{path}: name must be {_KEYS['name'][2]}, got {name!r}")
-    for key in ("description", "body"):
-        if not table[key].strip():
-            raise ValueError(f"{path}: {key} must not be empty")
+    _check_name_and_description(table, path)
+    if not table["body"].strip():
+        raise ValueError(f"{path}: body must not be empty")
     if ("coefficients" in table) == ("nominal" in table):
         raise ValueError(
             f"{path}: give exactly one of 'coefficients' ({_KEYS['coefficients'][2]}) and "
@@ -230,7 +245,7 @@ def from_folder(folder: str | Path) -> Vehicle:
             table["hydrodynamics"], path, SixDofParams, "hydrodynamics"
         )
     return Vehicle(
-        name=name,
+        name=table["name"],
         description=table["description"],
         folder=folder,
         mjcf=_file(folder, table["mjcf"], path, "mjcf"),
@@ -242,6 +257,61 @@ def from_folder(folder: str | Path) -> Vehicle:
         actuators=_actuators(table["actuators"], path),
         params=params,
         sources=MappingProxyType(dict(sources)),
+        hydrodynamics=hydro,
+        hydro_sources=MappingProxyType(dict(hydro_sources)),
+    )
+
+
+def _check_name_and_description(table: Mapping, path: Path) -> None:
+    name = table["name"]
+    if not _NAME.match(name):
+        raise ValueError(f"{path}: name must be {_KEYS['name'][2]}, got {name!r}")
+    if not table["description"].strip():
+        raise ValueError(f"{path}: description must not be empty")
+
+
+def _variant(table: Mapping, path: Path) -> Vehicle:
+    """The vehicle of a variant's ``vehicle.toml``: its ``variant_of`` vehicle with the
+    name, description and the ``[hydrodynamics]`` coefficients it gives."""
+    for key in table:
+        if key not in _VARIANT_KEYS:
+            raise ValueError(
+                f"{path}: '{key}' is not allowed in a variant (it is the variant_of vehicle's); "
+                f"a variant gives: {', '.join(_VARIANT_KEYS)}"
+            )
+    for key in _VARIANT_KEYS:
+        kind, _, what = _KEYS[key]
+        if key not in table:
+            if key != "hydrodynamics":
+                raise ValueError(f"{path}: missing key '{key}' ({what})")
+            continue
+        if not isinstance(table[key], kind):
+            raise ValueError(f"{path}: {key} must be {what}, got {table[key]!r}")
+    _check_name_and_description(table, path)
+    base_folder = (path.parent / table["variant_of"]).resolve()
+    if base_folder == path.parent:
+        raise ValueError(f"{path}: variant_of must name another vehicle folder")
+    try:
+        base = from_folder(base_folder)
+    except ValueError as exc:
+        raise ValueError(f"{path}: variant_of = {table['variant_of']!r}: {exc}") from None
+    if base.hydrodynamics is None:
+        raise ValueError(
+            f"{path}: variant_of = {table['variant_of']!r} is not a 6-DOF vehicle (it has no "
+            "[hydrodynamics] to vary)"
+        )
+    own = table.get("hydrodynamics", {})
+    merged = {
+        n: own.get(n, {"value": getattr(base.hydrodynamics, n), "source": s})
+        for n, s in base.hydro_sources.items()
+    }
+    merged.update((n, e) for n, e in own.items() if n not in merged)  # unknown: reported below
+    hydro, hydro_sources = coefficients_from_table(merged, path, SixDofParams, "hydrodynamics")
+    return dataclasses.replace(
+        base,
+        name=table["name"],
+        description=table["description"],
+        folder=path.parent,
         hydrodynamics=hydro,
         hydro_sources=MappingProxyType(dict(hydro_sources)),
     )

@@ -163,3 +163,61 @@ def test_the_mujoco_plant_diverges_at_the_linear_rate() -> None:
     slope = np.polyfit(t[late], np.log(r[late]), 1)[0]
     assert slope == pytest.approx(lam, rel=1e-3)
     assert r[-1] < 1e-3  # still linear: the seed grew by exp(12) only
+
+
+# --- the 6-DOF vehicle ----------------------------------------------------------------------
+
+
+def test_six_dof_sway_yaw_eigenvalues_of_the_variants():
+    today = linear.sway_yaw6("remus100_6dof", 1.5)
+    assert np.sort(today.eigenvalues.real) == pytest.approx([-2.273, 0.9959], abs=5e-4)
+    assert today.doubling_time == pytest.approx(math.log(2) / 0.9959, rel=1e-3)
+    fodrea = linear.sway_yaw6("remus100_6dof_fodrea", 1.5)
+    assert np.all(fodrea.eigenvalues.real < 0)  # directionally stable
+    assert np.sort(fodrea.eigenvalues.real) == pytest.approx([-1.695, -0.280], abs=5e-4)
+    # the cross-flow drag is quadratic: it does not enter the straight-running linearisation
+    cross = linear.sway_yaw6("remus100_6dof_crossflow", 1.5)
+    assert cross.eigenvalues.real == pytest.approx(today.eigenvalues.real, abs=1e-5)
+
+
+def test_six_dof_eigenvalues_scale_with_speed():
+    # every linear term of the hull is proportional to u (Prestero's model has no linear
+    # damping): the eigenvalues per metre travelled are the same at any speed
+    a, b = linear.sway_yaw6("remus100_6dof", 1.0), linear.sway_yaw6("remus100_6dof", 2.0)
+    assert np.sort(b.eigenvalues.real) == pytest.approx(2 * np.sort(a.eigenvalues.real), rel=1e-4)
+
+
+def test_six_dof_linearisation_matches_the_plant_over_a_short_step():
+    # The linear model predicts how the MuJoCo plant's response to a small sway and yaw-rate
+    # perturbation differs from the unperturbed run, over 0.1 s (the analytic model and the
+    # plant are independent writings of the vehicle; the propeller's roll torque acts on both
+    # runs alike). The trim is made exact by a neutral hull (B = W).
+    import dataclasses
+
+    from auv_mj import vehicles
+
+    six = vehicles.get("remus100_6dof").hydrodynamics
+    six = dataclasses.replace(six, B=six.m * six.g)
+    lin = linear.linearize6(six, 1.5)
+    rpm = linear.trim_rpm6(six, 1.5)
+
+    def run(dv: float, dr: float) -> np.ndarray:
+        plant = Plant.load(vehicle="remus100_6dof", hydrodynamics=six)
+        plant.reset6(position=(0, 0, 10), velocity=(1.5, dv, 0, 0, 0, dr))
+        plant.set_input(rpm, 0.0, 0.0)
+        with plant:
+            plant.step(10)
+        s = plant.state6
+        return np.array([s[6], s[7], s[8], s[9], s[10], s[11], s[3], s[4]])
+
+    dx = np.zeros(8)
+    dx[1], dx[5] = 1e-3, 2e-3
+    got = run(dx[1], dx[5]) - run(0.0, 0.0)
+    predicted = _expm(np.asarray(lin.A) * 0.1) @ dx
+    assert got[[1, 5]] == pytest.approx(predicted[[1, 5]], rel=0.02, abs=2e-6)
+
+
+def _expm(a: np.ndarray) -> np.ndarray:
+    from scipy.linalg import expm
+
+    return expm(a)

@@ -167,6 +167,20 @@ def test_tactical_diameter_decreases_as_the_rudder_angle_grows():
     assert steady[0] > steady[1] > steady[2] > 0
 
 
+def test_the_variants_turn_as_their_coefficients_say():
+    # the quadratic cross-flow drag alone bounds the unstable hull's turn: ten times less of
+    # it, a tighter circle; Fodrea's directionally stable hull and weaker rudder, a wider one
+    def tactical(vehicle: str) -> float:
+        p = man.resolve("turning_circle", {**FAST, "vehicle": vehicle, "duration": 40.0})
+        r = man.run("turning_circle", p)
+        assert r.info["vehicle"] == vehicle and r.info["status"] == "ok"
+        return r.metrics["tactical_diameter"]
+
+    today = tactical("remus100_6dof")
+    assert tactical("remus100_6dof_crossflow") < 0.8 * today
+    assert tactical("remus100_6dof_fodrea") > 1.5 * today
+
+
 def test_port_and_starboard_differ_only_by_the_propeller_torque():
     keys = ("advance", "transfer", "tactical_diameter", "steady_diameter", "steady_speed")
     port, stbd = _turn(20.0).metrics, _turn(-20.0).metrics
@@ -296,6 +310,9 @@ def test_cli_writes_its_files(tmp_path, capsys):
     assert (out / "zigzag.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(argv) == 2  # the folder holds a previous run: --force to replace it
     assert main([*argv, "--force"]) == 0
+    assert main([*argv, "--force", "--vehicle", "remus100_6dof_fodrea"]) == 0
+    values = json.loads((out / "metrics.json").read_text())
+    assert values["params"]["vehicle"] == "remus100_6dof_fodrea"
 
 
 @pytest.mark.parametrize(
@@ -307,6 +324,9 @@ def test_cli_writes_its_files(tmp_path, capsys):
         (["spiral"], "the manoeuvres: turning_circle, zigzag, depth_step"),
         (["depth_step", "--set", "step=-20"], "above the surface"),
         (["zigzag", "--engine", "fortran"], "invalid choice: 'fortran'"),
+        (["zigzag", "--vehicle", "nope"], "unknown vehicle 'nope'"),
+        (["zigzag", "--vehicle", "remus100"], "'remus100' is not a 6-DOF vehicle"),
+        (["zigzag", "--vehicle", "remus100_6dof_fin136"], "within +-13.6 deg"),
     ],
 )
 def test_cli_refuses_bad_input_with_status_2(tmp_path, capsys, argv, message):

@@ -21,7 +21,7 @@ import pytest
 from helpers import run_plant6
 
 from auv_mj import callbacks, vehicles
-from auv_mj.params import REMUS100, VehicleParams
+from auv_mj.params import REMUS100, VehicleParams, read_toml
 from auv_mj.plant import Plant, model_path
 from auv_mj.reference import open_loop
 
@@ -356,3 +356,74 @@ def test_the_defaults_of_vehicle_params_are_the_remus100_toml():
     assert all(type(x) is float for x in defaults.values())
     assert defaults["m"] == 30.58 and defaults["Y_vv"] == -131.0  # as the paper prints them
     assert Path(v.toml).read_text().count("source =") == len(COEFFICIENTS)
+
+
+# --- variants (variant_of) ----------------------------------------------------------------------
+
+VARIANTS = [n for n in NAMES if "variant_of" in read_toml(vehicles.get(n).toml)]
+
+
+def test_the_six_dof_variants_are_registered():
+    assert {"remus100_6dof_crossflow", "remus100_6dof_fodrea", "remus100_6dof_fin136"} <= set(
+        VARIANTS
+    )
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_a_variant_is_its_base_with_only_its_own_coefficients_changed(name):
+    v = vehicles.get(name)
+    base = vehicles.from_folder(v.folder / read_toml(v.toml)["variant_of"])
+    own = read_toml(v.toml).get("hydrodynamics", {})
+    assert own, f"{name} changes nothing"
+    for key in ("mjcf", "hull_mesh", "body", "joints", "actuators", "params", "sources"):
+        assert getattr(v, key) == getattr(base, key), key
+    for f in dataclasses.fields(base.hydrodynamics):
+        mine, theirs = getattr(v.hydrodynamics, f.name), getattr(base.hydrodynamics, f.name)
+        if f.name in own:
+            assert mine == own[f.name]["value"] and v.hydro_sources[f.name] == own[f.name]["source"]
+        else:
+            assert mine == theirs and v.hydro_sources[f.name] == base.hydro_sources[f.name]
+    assert v.six_dof
+
+
+def _variant(tmp_path, text: str) -> Path:
+    folder = tmp_path / "variant"
+    folder.mkdir()
+    base = vehicles.get("remus100_6dof").folder
+    (folder / "vehicle.toml").write_text(
+        f'name = "v"\ndescription = "a variant"\nvariant_of = "{base}"\n' + text
+    )
+    return folder
+
+
+def test_a_variant_changes_one_coefficient(tmp_path):
+    folder = _variant(tmp_path, '[hydrodynamics]\nN_rr = { value = -10.0, source = "mine" }\n')
+    v = vehicles.from_folder(folder)
+    assert v.hydrodynamics == vehicles.get("remus100_6dof").hydrodynamics.replace(N_rr=-10.0)
+    assert v.hydro_sources["N_rr"] == "mine" and v.folder == folder.resolve()
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('body = "hull"\n', r"'body' is not allowed in a variant"),
+        ('[hydrodynamics]\nNrr = { value = -1.0, source = "x" }\n', r"unknown coefficient 'Nrr'"),
+        ("[hydrodynamics]\nN_rr = { value = -1.0 }\n", r"hydrodynamics\.N_rr is missing 'source'"),
+        ('[hydrodynamics]\nm = { value = -1.0, source = "x" }\n', r"hydrodynamics\.m must be > 0"),
+    ],
+)
+def test_a_bad_variant_names_the_file_and_the_key(tmp_path, text, match):
+    folder = _variant(tmp_path, text)
+    with pytest.raises(ValueError, match=match) as info:
+        vehicles.from_folder(folder)
+    assert str(folder / "vehicle.toml") in str(info.value)
+
+
+def test_a_variant_of_a_planar_vehicle_is_refused(tmp_path):
+    folder = tmp_path / "variant"
+    folder.mkdir()
+    (folder / "vehicle.toml").write_text(
+        f'name = "v"\ndescription = "d"\nvariant_of = "{vehicles.get("remus100").folder}"\n'
+    )
+    with pytest.raises(ValueError, match="is not a 6-DOF vehicle"):
+        vehicles.from_folder(folder)
