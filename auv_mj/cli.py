@@ -145,6 +145,7 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
 
     lines = [
         f"{values['scenario']} ({values['controller'].upper()}): {values['status']}"
+        + _tracking(values)
         + (f" - {values['message']}" if values["message"] else ""),
         f"  simulated {values['sim_time']:.1f} s in {values['steps']} steps, "
         f"wall {values['wall_time']:.2f} s ({f(values['realtime_factor'], '{:.0f}')}x real time, "
@@ -159,6 +160,16 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
         f"  outputs in {out}/",
     ]
     return "\n".join(lines)
+
+
+def _tracking(values: dict) -> str:
+    """", tracking: lost (...)" for a run that ended far off its path (outputs.tracking)."""
+    if values.get("tracking") != "lost":
+        return ""
+    return (
+        f", tracking: lost (eta_e1 mean {values['eta_e1']['mean']:.1f} m over the last 100 s, "
+        f"> {values['tracking_lost_above']:g} m)"
+    )
 
 
 def _engine(values: dict) -> str:

@@ -35,6 +35,11 @@ if TYPE_CHECKING:
 
 METRICS_WINDOW = 100.0  # s: the "last 100 s" over which steady-state errors are averaged
 SETTLED_BELOW = 0.1  # m: eta_e2 settling threshold
+TRACKING_LOST_ABOVE = 5.0
+"""m: a run whose vehicle is on average farther than this from its desired position over the
+last :data:`METRICS_WINDOW` (eta_e1 mean) has lost its path (``tracking: lost``; about four
+hull lengths, fifty times the settling threshold; docs/scenarios.md). Judged only on a run
+of at least two windows, whose last window is past the convergence from its initial pose."""
 FIGURE_FULL_ROWS = 32_768  # rows kept whole for the figures (2.6 x Case 1 at 20 Hz, ~7 MB)
 FIGURE_BINS = 1000  # bins of a longer run's figure series (~1 px each at 960 px)
 
@@ -254,6 +259,16 @@ class MetricsAccumulator:
         return out
 
 
+def tracking(eta_e1_mean: float | None, sim_time: float) -> str | None:
+    """``"lost"`` if the last window's mean position error exceeds :data:`TRACKING_LOST_ABOVE`,
+    ``"tracking"`` if not; None for a run shorter than two windows (``sim_time``, s), with no
+    window or a NaN error: not judged."""
+    too_short = sim_time < 2 * METRICS_WINDOW
+    if too_short or eta_e1_mean is None or not math.isfinite(eta_e1_mean):
+        return None
+    return "lost" if eta_e1_mean > TRACKING_LOST_ABOVE else "tracking"
+
+
 def metrics(result: RunResult) -> dict:
     """The numbers a reader needs to judge the run (see docs/scenarios.md for each).
 
@@ -280,6 +295,8 @@ def metrics(result: RunResult) -> dict:
         # how it ran, not what: both engines give the same numbers (tests/test_native.py)
         "engine": {"loop": result.engine[0], "hydrodynamics": result.engine[1]},
         "window": sample["window"],
+        "tracking": tracking(sample["eta_e1"]["mean"], sim_time),
+        "tracking_lost_above": TRACKING_LOST_ABOVE,
         "eta_e1": sample["eta_e1"],
         "eta_e2": sample["eta_e2"],
         "abs_psi_e": sample["abs_psi_e"],

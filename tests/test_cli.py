@@ -154,3 +154,24 @@ def test_console_script_entry_point_runs(tmp_path):
 def test_sweep_is_a_subcommand(capsys):
     assert main(["sweep", "roa", "--dry-run"]) == 0
     assert "300 runs" in capsys.readouterr().out
+
+
+def test_a_run_that_ends_far_off_its_path_says_so(tmp_path, capsys):
+    # case1_6dof: the paper's CT on the fins loses trajectory 1 (docs/6dof.md); the exit
+    # status stays 0 (the run itself succeeded)
+    out = tmp_path / "lost"
+    argv = ["run", "case1_6dof", "--out", str(out), "--set", "t_end=200.0", "--quiet"]
+    assert main([*argv, "--no-record"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["eta_e1"]["mean"] > outputs.TRACKING_LOST_ABOVE
+    assert metrics["tracking"] == "lost" and metrics["status"] == "ok"
+    assert first.startswith("case1_6dof (CT): ok, tracking: lost (eta_e1 mean")
+
+
+def test_tracking_is_judged_on_the_last_window_of_a_long_enough_run():
+    assert outputs.tracking(0.02, 628.0) == "tracking"
+    assert outputs.tracking(outputs.TRACKING_LOST_ABOVE + 0.1, 628.0) == "lost"
+    assert outputs.tracking(outputs.TRACKING_LOST_ABOVE, 628.0) == "tracking"
+    assert outputs.tracking(50.0, 2 * outputs.METRICS_WINDOW - 1) is None  # still converging
+    assert outputs.tracking(None, 628.0) is None and outputs.tracking(math.nan, 628.0) is None
