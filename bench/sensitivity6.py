@@ -148,7 +148,9 @@ def figure(result: dict, path: Path) -> None:
         ("sway_yaw_eigenvalue", "sway-yaw eigenvalue (1/s)"),
     )
     keys = list(sweeps())
-    fig, axes = plt.subplots(len(metrics), len(keys), figsize=(3.0 * len(keys), 2.4 * len(metrics)))
+    fig, axes = plt.subplots(
+        len(metrics), len(keys), figsize=(3.0 * len(keys), 2.4 * len(metrics)), sharey="row"
+    )  # one scale a row: the coefficients' effects compare at a glance
     today = vehicles.get(BASE).hydrodynamics
     for j, key in enumerate(keys):
         rows = [r for r in result["rows"] if r["coefficient"] == key]
@@ -167,7 +169,7 @@ def figure(result: dict, path: Path) -> None:
                 ax.set_ylabel(label, fontsize=8)
             ax.tick_params(labelsize=7)
     axes[1][0].annotate(
-        "sea trials, unverified", (0.02, 0.9), xycoords="axes fraction", color="C3", fontsize=7
+        "sea trials, unverified", (0.02, 0.05), xycoords="axes fraction", color="C3", fontsize=7
     )
     fig.suptitle(
         "remus100_6dof: one coefficient at a time (dashed: today's value; not the paper)",
