@@ -30,7 +30,12 @@ from auv_mj.signals import Schema
 from auv_mj.textio import suggest
 
 ENTRY_POINT_GROUP = "auv_mj.controllers"
-BUILTIN_MODULES = ("auv_mj.controllers.ct", "auv_mj.controllers.smc", "auv_mj.controllers.ct_aw")
+BUILTIN_MODULES = (
+    "auv_mj.controllers.ct",
+    "auv_mj.controllers.smc",
+    "auv_mj.controllers.ct_aw",
+    "auv_mj.controllers.ct_fins",
+)
 
 _REGISTRY: dict[str, type[Controller]] = {}
 _BY_PATH: dict[str, tuple[str, type[Controller]]] = {}  # import path -> (canonical path, class)
