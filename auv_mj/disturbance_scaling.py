@@ -19,10 +19,9 @@ fraction of the actuators' authority) needs it scaled. The rule:
   counters a side force).
 
 For ``case1_6dof`` (trajectory 1, 0.5 m/s, 30 N / 30 N m): 0.133 in surge, 0.0179 in sway and
-yaw. ``python -m auv_mj.disturbance_scaling SCENARIO`` prints the ``--set`` arguments that
-apply it to a scenario (docs/reproduce_6dof.sh uses them); eq. (40) as printed stays the
-scenarios' default, labelled as such in docs/6dof.md.
-"""
+yaw. ``python -m auv_mj.disturbance_scaling SCENARIO [--set KEY=VALUE ...]`` prints the
+``--set`` arguments that apply it to a scenario (docs/reproduce_6dof.sh uses them); eq. (40) as
+printed stays the scenarios' default, labelled as such in docs/6dof.md. """
 
 from __future__ import annotations
 
@@ -34,6 +33,7 @@ import sys
 from auv_mj import hydro6
 from auv_mj.disturbances import DisturbanceParams
 from auv_mj.params6 import SixDofParams
+from auv_mj.textio import split_assignment
 from auv_mj.trajectories import get_trajectory
 
 SCALED = ("uncertainty", "constant", "amplitude", "noise_gain")
@@ -99,9 +99,19 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m auv_mj.disturbance_scaling", description=__doc__.split("\n")[0]
     )
     parser.add_argument("scenario", help="a built-in scenario's name or a TOML path")
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help="a scenario override, as auv-mj run's (e.g. vehicle.model=remus100_6dof)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     try:
-        params = for_scenario(load(args.scenario))
+        overrides = []
+        for text in args.overrides:
+            pair = split_assignment(text)
+            if pair is None:
+                raise ValueError(f"--set takes KEY=VALUE, got {text!r}")
+            overrides.append(pair)
+        params = for_scenario(load(args.scenario, overrides))
     except (ScenarioError, ValueError) as exc:
         print(f"python -m auv_mj.disturbance_scaling: {exc}", file=sys.stderr)
         return 2
