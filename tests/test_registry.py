@@ -348,7 +348,8 @@ def test_a_key_of_another_kind_is_one_line_exit_2(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "case2", "--set", "controller.mu=0.02", "--out", str(out), *SHORT]) == 2
     err = one_line_error(capsys)
-    assert "'controller.mu' is a key of controller kind ct and ct_aw, not of this " in err
+    kinds = "ct and ct_aw and ct_fins"
+    assert f"'controller.mu' is a key of controller kind {kinds}, not of this " in err
     assert "scenario's kind 'smc'" in err
     assert not out.exists()
 
