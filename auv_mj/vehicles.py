@@ -31,7 +31,7 @@ and nominal model, with the other's coefficients where it gives none (e.g.
     description = "..."
     variant_of = "../remus100_6dof"
     [hydrodynamics]
-    Y_vv = { value = -133.4, source = "..." }
+    Y_vv = { value = -132.14, source = "..." }
 
 Every ``models/*/vehicle.toml`` (under :func:`auv_mj.paths.models_dir`) is registered on
 first use; :func:`register` adds a user's own folder from the Python API. :func:`get` finds
