@@ -24,14 +24,13 @@ class DepthStepParams(ManoeuvreParams):
     step: float = _p(5.0, "depth change at the execute (+: deeper)", "m")
     duration: float = _p(120.0, "simulated time after the execute", "s")
     settle_band: float = _p(0.1, "settled once within this of the new depth for good", "m")
+    _NONZERO: ClassVar[tuple[str, ...]] = ("step",)
 
     def label(self) -> str:
         return f"{self.rpm:g} rpm, depth {self.depth:g} -> {self.depth + self.step:g} m"
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.step == 0:
-            raise ManoeuvreError("depth_step.step must not be 0")
         if not self.depth_hold:
             raise ManoeuvreError("depth_step.depth_hold must be true (the step is its target)")
         if self.depth + self.step < 0:

@@ -68,6 +68,7 @@ class ManoeuvreParams:
     _NONNEGATIVE: ClassVar[tuple[str, ...]] = (
         "depth", "speed0", "approach", "depth_ki", "pitch_kd", "heading_kp", "heading_kd",
     )  # fmt: skip
+    _NONZERO: ClassVar[tuple[str, ...]] = ()  # a manoeuvre's own: its rudder or its step
     _CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {"integrator": INTEGRATOR_NAMES}
     manoeuvre: ClassVar[str] = ""
 
@@ -112,6 +113,9 @@ class ManoeuvreParams:
                     f"{name}.{key} ({getattr(self, key):g} s) must be a whole number of "
                     f"control periods ({self.control_period:g} s)"
                 )
+        for key in self._NONZERO:
+            if getattr(self, key) == 0:
+                raise ManoeuvreError(f"{name}.{key} must not be 0")
 
     @property
     def steps_per_control(self) -> int:

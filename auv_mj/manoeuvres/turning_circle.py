@@ -27,14 +27,13 @@ class TurningCircleParams(ManoeuvreParams):
         360.0, "heading change after which the turn counts as steady (circle fit)", "deg"
     )
     _FINS: ClassVar[tuple[str, ...]] = (*ManoeuvreParams._FINS, "rudder_deg")
+    _NONZERO: ClassVar[tuple[str, ...]] = ("rudder_deg",)
 
     def label(self) -> str:
         return f"{self.rpm:g} rpm, rudder {self.rudder_deg:g} deg"
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.rudder_deg == 0:
-            raise ManoeuvreError("turning_circle.rudder_deg must not be 0")
         if self.steady_from_deg < 180:
             raise ManoeuvreError(
                 f"turning_circle.steady_from_deg must be >= 180 (the tactical diameter is "

@@ -27,14 +27,13 @@ class ZigzagParams(ManoeuvreParams):
     heading_deg: float = _p(20.0, "check heading change at which the rudder reverses", "deg")
     duration: float = _p(60.0, "simulated time after the execute", "s")
     _FINS: ClassVar[tuple[str, ...]] = (*ManoeuvreParams._FINS, "rudder_deg")
+    _NONZERO: ClassVar[tuple[str, ...]] = ("rudder_deg",)
 
     def label(self) -> str:
         return f"{self.rpm:g} rpm, rudder {self.rudder_deg:g} deg, check {self.heading_deg:g} deg"
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.rudder_deg == 0:
-            raise ManoeuvreError("zigzag.rudder_deg must not be 0")
         if not 0 < self.heading_deg < 180:
             raise ManoeuvreError(
                 f"zigzag.heading_deg must be in (0, 180) deg, got {self.heading_deg!r}"
