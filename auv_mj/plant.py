@@ -992,7 +992,8 @@ class SixDofPlant(GeneralPlant):
         phi, theta, psi = rotation_to_euler(rot)
         unit = np.array(qpos[3:7])
         mujoco.mju_normalize4(unit)
-        nu = free_body_velocity(sum(_quat_to_rotation(unit), []), self.data.qvel.tolist())
+        rot_unit = [x for row in _quat_to_rotation(unit) for x in row]
+        nu = free_body_velocity(rot_unit, self.data.qvel.tolist())
         act = self.data.act
         rpm = min(max(float(self._ctrl[self._prop]), -self.hydrodynamics.rpm_max),
                   self.hydrodynamics.rpm_max)  # fmt: skip

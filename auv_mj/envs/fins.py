@@ -50,8 +50,7 @@ import numpy as np
 from gymnasium import spaces
 
 from auv_mj import disturbance_scaling, simulation
-from auv_mj.disturbances import NONE, Disturbance
-from auv_mj.horizontal6 import PlanarDisturbance
+from auv_mj.disturbances import NONE, Disturbance, PlanarDisturbance
 from auv_mj.plant import Plant
 from auv_mj.scenario import load
 from auv_mj.trajectories import get_trajectory

@@ -5,16 +5,19 @@ source (or in ``NUMBA_CACHE_DIR``) so only the first run in a fresh installation
 compile, and numpy's error model (a division by zero gives inf or nan, as a C loop would,
 instead of raising inside a MuJoCo callback). No fastmath: the compiled code evaluates every
 expression in the order it is written, as CPython does, which is what lets the compiled path
-agree with the Python one to rounding (``tests/test_native.py``).
+write the same bytes as the Python one (``tests/test_native.py``).
 
-The disk cache is stamped with the whole package, not one file (:func:`tree_stamp`). numba's
-own stamp is the hash of the function's own source file only and it tracks no callee, so a
-change to ``kernels.py`` alone would leave the callback of ``hydro.py`` and the loop of
-``loop.py`` with the old kernels compiled in, loaded from the cache without a word. Here every
-cache index also carries a hash of every ``auv_mj/native/*.py``, MuJoCo's version and the
-struct offsets the code has baked in as constants (:mod:`auv_mj.native.ffi`), so any change to
-any of them recompiles everything on the next import (:class:`TreeCache`; the stale index is
-overwritten in place, so the cache does not grow).
+The disk cache is stamped with more than one file (:func:`tree_stamp`). numba's own stamp is
+the hash of the function's own source file only and it tracks no callee, so a change to
+``hydro.py`` alone would leave the compiled callback of ``native/hydro.py`` with the old
+forces compiled in, loaded from the cache without a word. Here every cache index also carries
+a hash of every ``auv_mj/native/*.py``, MuJoCo's version and the struct offsets the code has
+baked in as constants (:mod:`auv_mj.native.ffi`), and the callers that compile the pure
+modules add every source file their call graphs reach (:func:`auv_mj.native.pure.source_stamp`),
+so any change to any of them recompiles what it touches on the next import (:class:`TreeCache`;
+the stale index is overwritten in place, so the cache does not grow).
+
+Also here: :func:`load_view`, which reads a parameter view back from a context array.
 """
 
 from __future__ import annotations
