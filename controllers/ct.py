@@ -117,7 +117,11 @@ def output(state: CTState, params: CTParams) -> Vec2:
 
     Depends on the own state only, not directly on the measurement.
     """
-    return sigma(state.tau_cu, params.tau_u_max), sigma(state.tau_cr, params.tau_r_max)
+    return _saturated(state, params.tau_max)
+
+
+def _saturated(state: CTState, tau_max: Vec2) -> Vec2:
+    return sigma(state.tau_cu, tau_max[0]), sigma(state.tau_cr, tau_max[1])
 
 
 def _evaluate(
@@ -126,10 +130,12 @@ def _evaluate(
     state: CTState,
     params: CTParams,
     delta: Vec2 | None,
+    tau_max: Vec2,
 ) -> tuple[tuple[float, float, float, float], Vec2, CTInfo]:
     """(rate (xi_x', xi_y', tau_cu', tau_cr'), applied input, info): the one evaluation of
-    eqs. (15), (18), (26) that :func:`derivative` and :func:`step` share. Plain floats and
-    tuple unpacking: it runs once per physics step."""
+    eqs. (15), (18), (26) that :func:`derivative` and :func:`step` share, with the bounds
+    ``tau_max`` = (tau_u,max N, tau_r,max N m) of eq. (5). Plain floats and tuple unpacking:
+    it runs once per physics step."""
     ell, K1, K2 = params.l, params.K1, params.K2
     m11, m33 = params.masses
     x_r, y_r, xr_dot, yr_dot, phi_x, phi_y, c, s = transform(meas, ell, params.vehicle)
@@ -139,7 +145,7 @@ def _evaluate(
     e2dx, e2dy = xr_dot - xd_dot, yr_dot - yd_dot
     Sx, Sy = e2dx + K2 * e2x, e2dy + K2 * e2y  # eq. (18)
 
-    tau_u, tau_r = output(state, params)  # eq. (26), second line
+    tau_u, tau_r = _saturated(state, tau_max)  # eq. (26), second line
     a, b = tau_u / m11, ell * tau_r / m33
     gsx, gsy = a * c - b * s, a * s + b * c  # g(psi) sigma(tau_c), eq. (14)
 
@@ -179,7 +185,7 @@ def derivative(
     ``delta`` (m/s^2), if given, replaces Delta_hat in the tau_c law: the ideal controller of
     eq. (21) with the true Delta (the observer still runs and its rate is still returned).
     """
-    rate, _, _ = _evaluate(meas, ref, state, params, delta)
+    rate, _, _ = _evaluate(meas, ref, state, params, delta, params.tau_max)
     return CTState(*rate)
 
 
@@ -196,9 +202,22 @@ def step(
     over [t, t + dt) (sigma of the state at t, so the plant and the controller advance as one
     explicit Euler step of the interconnection), ``new_state = state + dt * derivative``.
     """
+    return step_within(meas, ref, state, params, dt, params.tau_max)
+
+
+def step_within(
+    meas: Sequence[float],
+    ref: Reference,
+    state: CTState,
+    params: CTParams,
+    dt: float,
+    tau_max: Vec2,
+) -> tuple[Vec2, CTState, CTInfo]:
+    """:func:`step` with the saturation bounds ``tau_max`` = (tau_u,max N, tau_r,max N m) in
+    place of ``params``' (a variant whose bounds move, e.g. with the speed)."""
     if not dt > 0.0:
         raise ValueError("dt must be > 0 (the control period, s)")
-    (rx, ry, ru, rr), command, info = _evaluate(meas, ref, state, params, None)
+    (rx, ry, ru, rr), command, info = _evaluate(meas, ref, state, params, None, tau_max)
     xi_x, xi_y, tau_cu, tau_cr = state
     new_state = CTState(xi_x + dt * rx, xi_y + dt * ry, tau_cu + dt * ru, tau_cr + dt * rr)
     return command, new_state, info

@@ -61,8 +61,9 @@ def yaw_bound(u: float, params: CTFinsParams) -> float:
 def step(meas, ref, state: ct.CTState, params: CTFinsParams, dt: float):
     """:func:`auv_mj.controllers.ct.step` with tau_r,max = :func:`yaw_bound` of the measured
     surge speed ``meas[3]``."""
-    bounded = params.replace(tau_r_max=yaw_bound(meas[3], params))
-    return ct.step(meas, ref, state, bounded, dt)
+    return ct.step_within(
+        meas, ref, state, params, dt, (params.tau_u_max, yaw_bound(meas[3], params))
+    )
 
 
 @register

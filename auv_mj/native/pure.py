@@ -28,6 +28,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import math
+import re
 import threading
 import types as pytypes
 from collections.abc import Callable, Iterable
@@ -277,6 +278,17 @@ def _plain(line: str) -> str:
     return line.strip()
 
 
+def _short_types(line: str, limit: int = 160) -> str:
+    """``line`` with numba's long type descriptions, ``CTParamsView_...(float64, ...)``,
+    cut to their names when the line is longer than ``limit``."""
+    if len(line) <= limit:
+        return line
+    previous = None
+    while previous != line:  # innermost groups first
+        previous, line = line, re.sub(r"\([^()]*\)", "\x00", line)
+    return line.replace("\x00", "(...)")
+
+
 def compile_error(exc: BaseException) -> str:
     """What a numba compile error says, in one line: its innermost message and where (the
     first message that is not numba's own framing, and the source line it points at)."""
@@ -293,5 +305,6 @@ def compile_error(exc: BaseException) -> str:
             continue
         where = next((x.rstrip(":") for x in lines[i + 1 :] if x.startswith("File ")), "")
         where = where.replace('File "', "").replace('", line ', ":")
+        line = _short_types(line)
         return f"{line} ({where})" if where else line
     return f"{type(exc).__name__}: {lines[0] if lines else ''}"
