@@ -263,8 +263,9 @@ class Scenario:
 
     @property
     def engine(self) -> str:
-        """``"native"`` (the compiled loop, where every component has a compiled form, else
-        the Python loop with the compiled hydrodynamics) or ``"python"`` (the reference)."""
+        """``"native"`` (the run's functions compiled; a controller outside the compilable
+        subset runs the Python loop with the compiled hydrodynamics) or ``"python"`` (the
+        reference)."""
         return self.table["simulation"]["engine"]
 
     @property

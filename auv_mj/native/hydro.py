@@ -22,9 +22,8 @@ The handlers only read MuJoCo's arrays and call the functions the Python handler
 eq. (40) of :mod:`auv_mj.disturbances`, and for the 6-DOF vehicle (:data:`SIX_DOF`) the
 forces of :mod:`auv_mj.hydro6` with the fins' commands and the ideal wrench the context
 holds (:meth:`Context.set_fin_command`, :meth:`Context.set_ideal`, kept up to date by
-:class:`auv_mj.plant.SixDofPlant`). The planar handler rounds as the Python one does; the
-general one's linear algebra is numba's where the Python one's is numpy's and LAPACK's, so
-the two agree to rounding (``tests/test_native.py``).
+:class:`auv_mj.plant.SixDofPlant`). Both handlers round as the Python ones do
+(``tests/test_native.py`` compares them bit for bit).
 """
 
 from __future__ import annotations
