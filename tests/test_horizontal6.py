@@ -136,8 +136,11 @@ def test_closed_loop_on_the_reduced_6dof_hull_reproduces_planar_case1(integrator
     a, b = planar.columns, six.columns
     for name in ("x", "y", "psi", "u", "v", "r", "tau_u", "tau_r", "eta_e1", "tau_d1"):
         assert np.max(np.abs(a[name] - b[name])) < 1e-9, name
-    for name in ("phi", "theta", "w", "p", "q"):  # heave, roll and pitch never move
-        assert np.max(np.abs(b[name])) < 1e-12, name
+    # heave, roll and pitch never move: what they show is the rounding of the exact
+    # added-mass solve (Gaussian elimination, auv_mj.added_mass.solve) summed over the run's
+    # 2000 steps, measured up to 1.03e-12 (p, RK4) against r ~ 0.1 rad/s
+    for name in ("phi", "theta", "w", "p", "q"):
+        assert np.max(np.abs(b[name])) < 1e-11, name
     assert np.max(np.abs(b["z"] - sc6.six_dof[0].depth)) < 1e-12
 
 
