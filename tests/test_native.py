@@ -311,8 +311,7 @@ def test_a_short_run_is_identical_on_both_engines(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", builtin_names())
 def test_every_builtin_scenario_is_identical_on_both_engines(name):
-    # the 6-DOF ones over their first 150 s (the Python engine steps them at ~0.5 ms a step;
-    # tests/test_golden.py holds their whole length on the default engine)
+    # the 6-DOF ones over their first 150 s: the Python engine steps them at ~0.5 ms a step
     sc = builtin(name)
     python, compiled = _both(name, *([("t_end", 150.0)] if sc.six_dof is not None else []))
     # the compiled loop has no currents yet: those scenarios take the Python loop
