@@ -22,6 +22,8 @@ the compiled ones of :mod:`auv_mj.native.hydro` compiled (:mod:`auv_mj.native.pu
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 
 def planar_f(h, u: float, v: float, r: float, m_lin: float, inv) -> tuple[float, float, float]:
     """f_u, f_v, f_r of eq. (3) from the hydrodynamic force ``h`` = (X, Y, N) at body
@@ -55,17 +57,50 @@ def planar_passive(c: float, s: float, passive, applied, actuator, h, f, tau_d, 
     return p0 + c * bx - s * by, p1 + s * bx + c * by, p2 + hn + d3 - a6 * r_dot
 
 
-def body_kinematics(nv: int, rot, jacp, jacr, jacp_dot, jacr_dot, qvel):
-    """(J, nu, c) of a body from MuJoCo's world-frame Jacobians ``jacp``, ``jacr`` and their
-    rates (3 x ``nv``, row-major, flat), its body-to-world rotation ``rot`` (3 x 3, flat) and
-    ``qvel``: the body-frame Jacobian J = [R^T jacp; R^T jacr] (6 x nv, flat), nu = J qvel,
-    and c of nu_dot = J qacc + c (the Jacobian's rate along qvel, less omega x v_lin)."""
-    wp, wr = [0.0] * 3, [0.0] * 3
+class Workspace(NamedTuple):
+    """The general solve's scratch (flat sequences, reused at every evaluation): the body
+    Jacobian J (6 x nv), nu, c, J_dot qvel (world, linear then angular), J^T M_A (nv x 6),
+    the right-hand side (then qacc), the matrix M + J^T M_A J, w - M_A nu_dot, nu_dot and
+    the result (nv)."""
+
+    jac: list
+    nu: list
+    c: list
+    wpr: list
+    jta: list
+    rhs: list
+    lhs: list
+    w: list
+    nu_dot: list
+    out: list
+
+
+def workspace_sizes(nv: int) -> tuple[int, ...]:
+    """The length of each :class:`Workspace` field for ``nv`` degrees of freedom."""
+    return (6 * nv, 6, 6, 6, 6 * nv, nv, nv * nv, 6, 6, nv)
+
+
+def workspace(nv: int) -> Workspace:
+    """A :class:`Workspace` of Python lists (the compiled handler carves one out of its
+    context instead)."""
+    return Workspace(*([0.0] * n for n in workspace_sizes(nv)))
+
+
+def body_kinematics(nv: int, rot, jacp, jacr, jacp_dot, jacr_dot, qvel, ws: Workspace) -> None:
+    """J, nu and c of a body into ``ws`` (``ws.jac``, ``ws.nu``, ``ws.c``) from MuJoCo's
+    world-frame Jacobians ``jacp``, ``jacr`` and their rates (3 x ``nv``, row-major, flat),
+    its body-to-world rotation ``rot`` (3 x 3, flat) and ``qvel``: the body-frame Jacobian
+    J = [R^T jacp; R^T jacr] (6 x nv, flat), nu = J qvel, and c of nu_dot = J qacc + c (the
+    Jacobian's rate along qvel, less omega x v_lin)."""
+    jac, nu, c, wpr = ws.jac, ws.nu, ws.c, ws.wpr
+    for i in range(6):
+        wpr[i] = 0.0
+        nu[i] = 0.0
+        c[i] = 0.0
     for i in range(3):
         for j in range(nv):
-            wp[i] += jacp_dot[i * nv + j] * qvel[j]
-            wr[i] += jacr_dot[i * nv + j] * qvel[j]
-    jac = [0.0] * (6 * nv)
+            wpr[i] += jacp_dot[i * nv + j] * qvel[j]
+            wpr[i + 3] += jacr_dot[i * nv + j] * qvel[j]
     for i in range(3):
         for j in range(nv):
             sp = 0.0
@@ -75,19 +110,16 @@ def body_kinematics(nv: int, rot, jacp, jacr, jacp_dot, jacr_dot, qvel):
                 sr += rot[k * 3 + i] * jacr[k * nv + j]
             jac[i * nv + j] = sp
             jac[(i + 3) * nv + j] = sr
-    nu = [0.0] * 6
     for i in range(6):
         for j in range(nv):
             nu[i] += jac[i * nv + j] * qvel[j]
-    c = [0.0] * 6
     for i in range(3):
         for k in range(3):
-            c[i] += rot[k * 3 + i] * wp[k]
-            c[i + 3] += rot[k * 3 + i] * wr[k]
+            c[i] += rot[k * 3 + i] * wpr[k]
+            c[i + 3] += rot[k * 3 + i] * wpr[k + 3]
     c[0] -= nu[4] * nu[2] - nu[5] * nu[1]
     c[1] -= nu[5] * nu[0] - nu[3] * nu[2]
     c[2] -= nu[3] * nu[1] - nu[4] * nu[0]
-    return jac, nu, c
 
 
 def solve(a, b, n: int) -> None:
@@ -116,54 +148,50 @@ def solve(a, b, n: int) -> None:
         b[row] = acc / a[row * n + row]
 
 
-def general_passive(nv: int, jac, c, wrench, mass, forces, added):
-    """The generalized force J^T (w - M_A nu_dot) to add to ``qfrc_passive`` (nv values):
-    ``jac``, ``c`` from :func:`body_kinematics`, ``wrench`` w the body-frame hydrodynamic
-    wrench (6), ``mass`` MuJoCo's joint-space M (nv x nv, flat), ``forces`` F_o = passive +
-    applied + actuator - bias (nv), ``added`` M_A (6 x 6, flat; its zero entries skipped)."""
-    jta = [0.0] * (nv * 6)  # J^T M_A, nv x 6
+def general_passive(nv: int, wrench, mass, forces, added, ws: Workspace) -> None:
+    """The generalized force J^T (w - M_A nu_dot) to add to ``qfrc_passive``, into
+    ``ws.out`` (nv values): J and c from :func:`body_kinematics` in ``ws``, ``wrench`` w the
+    body-frame hydrodynamic wrench (6), ``mass`` MuJoCo's joint-space M (nv x nv, flat),
+    ``forces`` F_o = passive + applied + actuator - bias (nv), ``added`` M_A (6 x 6, flat;
+    its zero entries skipped)."""
+    jac, c, jta, rhs, lhs = ws.jac, ws.c, ws.jta, ws.rhs, ws.lhs
+    w, nu_dot, out = ws.w, ws.nu_dot, ws.out
+    for i in range(6 * nv):  # J^T M_A, nv x 6
+        jta[i] = 0.0
     for i in range(6):
         for k in range(6):
             a_ik = added[i * 6 + k]
             if a_ik != 0.0:
                 for j in range(nv):
                     jta[j * 6 + k] += jac[i * nv + j] * a_ik
-    rhs = [0.0] * nv  # F_o + J^T w - J^T M_A c
-    for j in range(nv):
+    for j in range(nv):  # F_o + J^T w - J^T M_A c
         jw = 0.0
         jc = 0.0
         for i in range(6):
             jw += jac[i * nv + j] * wrench[i]
             jc += jta[j * 6 + i] * c[i]
         rhs[j] = (forces[j] + jw) - jc
-    lhs = [0.0] * (nv * nv)  # M + J^T M_A J
-    for a in range(nv):
+    for a in range(nv):  # M + J^T M_A J
         for b in range(nv):
             acc = 0.0
             for k in range(6):
                 acc += jta[a * 6 + k] * jac[k * nv + b]
             lhs[a * nv + b] = mass[a * nv + b] + acc
     solve(lhs, rhs, nv)  # rhs is qacc now
-    w = [0.0] * 6  # w - M_A nu_dot, nu_dot = J qacc + c
-    for i in range(6):
-        w[i] = wrench[i]
-    nu_dot = [0.0] * 6
-    for i in range(6):
+    for i in range(6):  # nu_dot = J qacc + c
         acc = 0.0
         for j in range(nv):
             acc += jac[i * nv + j] * rhs[j]
         nu_dot[i] = acc + c[i]
-    for i in range(6):
+    for i in range(6):  # w - M_A nu_dot
         acc = 0.0
         for k in range(6):
             a_ik = added[i * 6 + k]
             if a_ik != 0.0:
                 acc += a_ik * nu_dot[k]
-        w[i] -= acc
-    out = [0.0] * nv
+        w[i] = wrench[i] - acc
     for j in range(nv):
         acc = 0.0
         for i in range(6):
             acc += jac[i * nv + j] * w[i]
         out[j] = acc
-    return out

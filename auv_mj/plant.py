@@ -33,7 +33,13 @@ import mujoco
 import numpy as np
 
 from auv_mj import callbacks, hydro6, vehicles
-from auv_mj.added_mass import body_kinematics, general_passive, planar_f, planar_passive
+from auv_mj.added_mass import (
+    body_kinematics,
+    general_passive,
+    planar_f,
+    planar_passive,
+    workspace,
+)
 from auv_mj.currents import body_current
 from auv_mj.disturbances import Disturbance as Eq40  # eq. (40) exactly: type(x) is Eq40
 from auv_mj.disturbances import PlanarDisturbance
@@ -367,6 +373,7 @@ class Hydrodynamics:
         params, six = self.params, self.six_dof
         added = np.diag(params.added_mass) if six is None else np.array(six.added_mass)
         added_flat = added.ravel().tolist()
+        ws = workspace(nv)
         index, current = self.nu_index, self._current
         if six is None:
 
@@ -383,10 +390,11 @@ class Hydrodynamics:
                 mujoco.mj_jacBody(m, d, jacp, jacr, body)
                 mujoco.mj_jacDot(m, d, jacp_dot, jacr_dot, d.xpos[body], body)
                 rot = d.xmat[body].tolist()  # body to world, row-major
-                jac, full, c_bias = body_kinematics(
+                body_kinematics(
                     nv, rot, jacp.ravel().tolist(), jacr.ravel().tolist(),
-                    jacp_dot.ravel().tolist(), jacr_dot.ravel().tolist(), d.qvel.tolist(),
+                    jacp_dot.ravel().tolist(), jacr_dot.ravel().tolist(), d.qvel.tolist(), ws,
                 )  # fmt: skip
+                full = ws.nu
                 tau_d = self._disturbance(d.time, tuple(full[i] for i in index))
                 dist = [0.0] * 6
                 for i, x in zip(index, tau_d, strict=True):
@@ -417,9 +425,8 @@ class Hydrodynamics:
                 mujoco.mj_fwdActuation(m, d)  # after the hydrodynamics: they may set ctrl
                 mujoco.mj_fullM(m, d, mass)
                 forces = d.qfrc_passive + d.qfrc_applied + d.qfrc_actuator - d.qfrc_bias
-                d.qfrc_passive += general_passive(
-                    nv, jac, c_bias, wrench, mass.ravel().tolist(), forces.tolist(), added_flat
-                )
+                general_passive(nv, wrench, mass.ravel().tolist(), forces.tolist(), added_flat, ws)
+                d.qfrc_passive += ws.out
             except Exception as exc:
                 raise self._fail(d, exc) from exc
 

@@ -87,7 +87,8 @@ G_CURRENT = SIZE + 5  # nu_c (6)
 G_CONSTANT = G_CURRENT + 6  # a constant tau_d (6)
 G_ADDED = G_CONSTANT + 6  # M_A, 6 x 6 row-major (diagonal unless SIX_DOF)
 G_EQ40 = G_ADDED + 36  # view(VehicleParams) of eq. (40)'s planar model: its f of eq. (3)
-G_SIZE = G_EQ40 + view_size(VEHICLE)
+G_WORK = G_EQ40 + view_size(VEHICLE)  # the address of the general handler's scratch array
+G_SIZE = G_WORK + 1
 # the 6-DOF vehicle's slots (auv_mj.hydro6), after the general layout
 S_ACT, S_CTRL, S_NA, S_NU = G_SIZE, G_SIZE + 1, G_SIZE + 2, G_SIZE + 3  # addresses, sizes
 S_PROP, S_RUDDER, S_STERN = G_SIZE + 4, G_SIZE + 5, G_SIZE + 6  # actuator (ctrl) ids
@@ -151,13 +152,26 @@ def planar(m, d, ctx):
     )  # fmt: skip
 
 
+def work_size(nv: int) -> int:
+    """The general handler's scratch for ``nv`` degrees of freedom (float64 slots): MuJoCo's
+    Jacobians and their rates (3 x nv each), its mass matrix, F_o, the wrench, then an
+    :class:`auv_mj.added_mass.Workspace`."""
+    return 12 * nv + nv * nv + nv + 6 + sum(added_mass.workspace_sizes(nv))
+
+
 @jit
-def six_dof_forces(ctx, rot, nu_r):
+def _slice(address, offset, n):
+    """n float64 slots from ``offset`` of the array at ``address``, and the next offset."""
+    return doubles(address + 8 * offset, n), offset + n
+
+
+@jit
+def six_dof_forces(ctx, rot, nu_r, out):
     """:meth:`auv_mj.plant.Hydrodynamics._six_dof_forces`' ``forces``, compiled: every term
     of :func:`auv_mj.hydro6.body_wrench` at nu_r, the fins' angles (their activations) and
     the propeller's rpm (its ctrl, clipped to +-rpm_max), buoyancy from the body-to-world
     rotation ``rot`` and the ideal wrench; sets the fins' ctrl to the servo rate toward the
-    commanded angles."""
+    commanded angles; the wrench goes into ``out``."""
     c = load_view(ctx, S_COEF, SIX)
     act = doubles(np.int64(ctx[S_ACT]), np.int64(ctx[S_NA]))
     ctrl = doubles(np.int64(ctx[S_CTRL]), np.int64(ctx[S_NU]))
@@ -168,10 +182,8 @@ def six_dof_forces(ctx, rot, nu_r):
     n = min(max(ctrl[prop], -c.rpm_max), c.rpm_max)
     w = hydro6.body_wrench(nu_r, delta_r, delta_s, n, c)
     b = hydro6.buoyancy_wrench(rot, c)
-    out = np.zeros(6)
     for i in range(6):
         out[i] = w[i] + b[i] + ctx[S_IDEAL + i]
-    return out
 
 
 @jit
@@ -183,8 +195,25 @@ def general(m, d, ctx):
     :func:`six_dof_forces`) and the full M_A of the context."""
     nv = np.int64(ctx[G_NV])
     body = np.int32(ctx[G_BODY])
-    jacp, jacr = np.zeros(3 * nv), np.zeros(3 * nv)
-    jacp_dot, jacr_dot = np.zeros(3 * nv), np.zeros(3 * nv)
+    work = np.int64(ctx[G_WORK])
+    jacp, at = _slice(work, 0, 3 * nv)
+    jacr, at = _slice(work, at, 3 * nv)
+    jacp_dot, at = _slice(work, at, 3 * nv)
+    jacr_dot, at = _slice(work, at, 3 * nv)
+    mass, at = _slice(work, at, nv * nv)
+    forces, at = _slice(work, at, nv)
+    wrench, at = _slice(work, at, 6)
+    jac, at = _slice(work, at, 6 * nv)
+    nu, at = _slice(work, at, 6)
+    c, at = _slice(work, at, 6)
+    wpr, at = _slice(work, at, 6)
+    jta, at = _slice(work, at, 6 * nv)
+    rhs, at = _slice(work, at, nv)
+    lhs, at = _slice(work, at, nv * nv)
+    w, at = _slice(work, at, 6)
+    nu_dot, at = _slice(work, at, 6)
+    out, at = _slice(work, at, nv)
+    ws = added_mass.Workspace(jac, nu, c, wpr, jta, rhs, lhs, w, nu_dot, out)
     point = np.int64(ctx[G_XPOS]) + 24 * np.int64(body)  # xpos[body]
     mj_jacBody(m, d, as_pointer(jacp.ctypes.data), as_pointer(jacr.ctypes.data), body)
     mj_jacDot(
@@ -193,16 +222,18 @@ def general(m, d, ctx):
     )  # fmt: skip
     rot = doubles(np.int64(ctx[G_XMAT]) + 72 * np.int64(body), 9)  # body to world, row-major
     qvel = doubles(np.int64(ctx[QVEL]), nv)
-    jac, nu, c_bias = added_mass.body_kinematics(nv, rot, jacp, jacr, jacp_dot, jacr_dot, qvel)
+    added_mass.body_kinematics(nv, rot, jacp, jacr, jacp_dot, jacr_dot, qvel, ws)
     cur = ctx[G_CURRENT : G_CURRENT + 6]
     nu_r = (
         nu[0] - cur[0], nu[1] - cur[1], nu[2] - cur[2],
         nu[3] - cur[3], nu[4] - cur[4], nu[5] - cur[5],
     )  # fmt: skip
     if ctx[KIND] == SIX_DOF:
-        wrench = six_dof_forces(ctx, rot.reshape((3, 3)), nu_r)
+        six_dof_forces(ctx, rot.reshape((3, 3)), nu_r, wrench)
     else:
-        wrench = np.array(hydro.body_force(nu_r, load_view(ctx, VEHICLE_AT, VEHICLE)))
+        force = hydro.body_force(nu_r, load_view(ctx, VEHICLE_AT, VEHICLE))
+        for i in range(6):
+            wrench[i] = force[i]
     mode = ctx[MODE]
     if mode == CONSTANT_DISTURBANCE:
         for i in range(6):
@@ -217,15 +248,14 @@ def general(m, d, ctx):
         for i in range(6):
             wrench[i] += tau_d[i]
     mj_fwdActuation(m, d)  # after the forces: the 6-DOF ones set the fins' ctrl
-    mass = np.zeros((nv, nv))
     mj_fullM(m, d, as_pointer(mass.ctypes.data))
     passive = doubles(np.int64(ctx[PASSIVE]), nv)
     applied = doubles(np.int64(ctx[APPLIED]), nv)
     actuator = doubles(np.int64(ctx[ACTUATOR]), nv)
     bias = doubles(np.int64(ctx[G_BIAS]), nv)
-    forces = passive + applied + actuator - bias
-    added = ctx[G_ADDED : G_ADDED + 36]
-    out = added_mass.general_passive(nv, jac, c_bias, wrench, mass.ravel(), forces, added)
+    for j in range(nv):
+        forces[j] = passive[j] + applied[j] + actuator[j] - bias[j]
+    added_mass.general_passive(nv, wrench, mass, forces, ctx[G_ADDED : G_ADDED + 36], ws)
     for j in range(nv):
         passive[j] += out[j]
 
@@ -305,6 +335,8 @@ class Context:
             ctx[G_XPOS] = ffi.exact_address(data.xpos.ctypes.data)
             ctx[G_XMAT] = ffi.exact_address(data.xmat.ctypes.data)
             ctx[G_BIAS] = ffi.exact_address(data.qfrc_bias.ctypes.data)
+            self.work = np.zeros(work_size(model.nv))  # kept alive with the context
+            ctx[G_WORK] = ffi.exact_address(self.work.ctypes.data)
             ctx[G_ADDED:G_EQ40] = np.diag(np.asarray(params.added_mass, dtype=float)).reshape(-1)
         if self.six_dof:  # auv_mj.hydro6's forces and the full M_A (a 6-DOF vehicle)
             ctx[KIND] = SIX_DOF
