@@ -411,7 +411,7 @@ class Context:
         if self.general:
             if vehicle is None:
                 raise ValueError("eq. (40) on the general handler needs its planar vehicle")
-            self.array[G_EQ40:G_SIZE] = _flat(vehicle, VEHICLE)
+            self.array[G_EQ40:G_WORK] = _flat(vehicle, VEHICLE)
         self.array[MODE] = EQ40
         self.array[DISTURBANCE_AT:SIZE] = _flat(disturbance_params, DISTURBANCE)
 
