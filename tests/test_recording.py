@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -550,21 +549,14 @@ def test_unfinished_writer_exiting_normally_leaves_a_complete_file(tmp_path):
 
 
 @pytest.mark.slow
-def test_logging_cost_of_60k_samples(tmp_path, capsys):
-    """Records 60k samples in blocks of 1000 and prints the time taken; asserts no timing."""
+def test_60k_samples_in_blocks_are_all_in_the_file(tmp_path):
+    """60k samples logged in blocks of 1000 are all read back (the cost of logging is a
+    benchmark's business: bench/measure.py's outputs breakdown, not a test's)."""
     run = synthetic_run("ct", n=60_000, seed=2)
-    start = time.perf_counter()
     recorder = RunRecorder(tmp_path / "cost.rrd", INFO_CT)
     for block in blocks(run):
         recorder.log_block(block)
     recorder.finish(None)
-    elapsed = time.perf_counter() - start
-    size = (tmp_path / "cost.rrd").stat().st_size
-    with capsys.disabled():
-        print(
-            f"\n[recording] 60k samples x {len(run) - 1} signals: {elapsed:.2f} s, "
-            f"{size / 1e6:.1f} MB"
-        )
     assert (
         summarize(tmp_path / "cost.rrd")["entities"]["/plots/inputs/surge/tau_u"]["rows"] == 60_000
     )
