@@ -1,13 +1,19 @@
 """``auv-mj``: run the paper's experiments headless, compare them, replay recordings.
 
-    auv-mj run [SCENARIO] [--out DIR] [--set KEY=VALUE ...] [--force] [--no-record]
-    auv-mj compare A B [...] [--out DIR] [--set KEY=VALUE ...] [--force] [--no-record]
+    auv-mj run [SCENARIO] [--out DIR] [--set KEY=VALUE ...] [--engine E] [--force] [--quiet]
+               [--no-record]                  (SCENARIO defaults to case1)
+    auv-mj compare A B [...] [--out DIR] [--set KEY=VALUE ...] [--engine E] [--force] [--quiet]
     auv-mj analyze RUN_DIR [--no-figures] [--record] [--no-resimulate]
-    auv-mj replay DIR_OR_FILE
+    auv-mj replay DIR_OR_FILE [--json]
     auv-mj scenarios
     auv-mj controllers
-    auv-mj sweep SPEC [--out DIR] [--workers N] [--scheduler ADDRESS] [--quiet] [--dry-run]
-    auv-mj manoeuvre NAME [--out DIR] [--set KEY=VALUE ...] [--engine python|native] [--force]
+    auv-mj sweep SPEC [--out DIR] [--workers N] [--scheduler ADDRESS] [--force] [--quiet]
+                 [--dry-run];  auv-mj sweep --list
+    auv-mj manoeuvre NAME [--out DIR] [--set KEY=VALUE ...] [--engine E] [--force] [--quiet]
+    auv-mj --version
+
+The flags shared by several subcommands have one name and one meaning
+(:mod:`auv_mj.cli_shared`), and every error is one line ``auv-mj: error: ...``.
 
 Exit status: 0 done; 1 the simulation or writing failed (one-line error; what was simulated
 is kept with status "error", files whose writing failed stay ``*.partial``); 2 bad input
@@ -25,7 +31,6 @@ and a display is present. Set ``AUV_MJ_DEBUG=1`` to get the traceback of an inte
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
@@ -33,7 +38,15 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from auv_mj import outdir
+from auv_mj import __version__, outdir
+from auv_mj.cli_shared import (
+    PROG,
+    Parser,
+    add_engine_flag,
+    add_output_flags,
+    columns,
+    engine_override,
+)
 from auv_mj.errors import (
     EXIT_DIVERGED,
     EXIT_ERROR,
@@ -52,12 +65,22 @@ from auv_mj.runner import publish_dir, run_info, simulate_into
 from auv_mj.textio import partial_path
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="auv-mj", description=__doc__.split("\n\n")[0])
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        mujoco = version("mujoco")
+    except PackageNotFoundError:  # pragma: no cover - mujoco is a dependency
+        mujoco = "not installed"
+    return f"{PROG} {__version__} (MuJoCo {mujoco}, Python {sys.version.split()[0]})"
+
+
+def _parser() -> Parser:
+    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True)
 
-    def common(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("--out", type=Path, help="output folder (default: runs/<name>)")
+    def common(sp: Parser, default_out: str) -> None:
         sp.add_argument(
             "--set",
             dest="overrides",
@@ -67,23 +90,27 @@ def _parser() -> argparse.ArgumentParser:
             help="override a scenario field by its dotted key, e.g. controller.mu=0.02 "
             "(repeatable; keys in docs/scenarios.md)",
         )
-        sp.add_argument(
-            "--force",
-            action="store_true",
-            help="write into an existing folder, first deleting the outputs a previous run "
-            "left there (other files are kept)",
-        )
+        add_engine_flag(sp)
+        add_output_flags(sp, default_out)
         sp.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
-        sp.add_argument("--quiet", action="store_true", help="no progress output")
 
-    run = sub.add_parser("run", help="simulate one scenario headless and write its outputs")
-    run.add_argument("scenario", nargs="?", default="case1", help="built-in name or TOML path")
+    run = sub.add_parser(
+        "run",
+        help="simulate one scenario headless and write its outputs (default: case1)",
+        description="Simulate one scenario headless and write its outputs into runs/<name>/.",
+    )
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        default="case1",
+        help="built-in name (auv-mj scenarios) or TOML path (default: case1)",
+    )
     run.add_argument(
         "--analyze",
         action="store_true",
         help="then analyze the run against the paper's bounds (auv-mj analyze; CT runs only)",
     )
-    common(run)
+    common(run, "runs/<name>")
     ana = sub.add_parser(
         "analyze",
         help="check a CT run against the paper's theory, eqs. (17)-(35): analysis.json, "
@@ -102,17 +129,27 @@ def _parser() -> argparse.ArgumentParser:
     )
     cmp_ = sub.add_parser("compare", help="run or load several scenarios and overlay them")
     cmp_.add_argument("scenarios", nargs="+", help="built-in names, TOML paths or run folders")
-    common(cmp_)
+    common(cmp_, "runs/compare-<names>")
     rep = sub.add_parser("replay", help="open a recording (headless: verify and summarise it)")
     rep.add_argument("path", type=Path, help="a run folder or a .rrd file")
+    rep.add_argument(
+        "--json",
+        action="store_true",
+        help="without a display: everything the file holds, as JSON (entities, rows, "
+        "components, properties)",
+    )
     sub.add_parser("scenarios", help="list the built-in scenarios")
-    sub.add_parser("controllers", help="list the registered controllers, their keys and defaults")
+    sub.add_parser(
+        "controllers",
+        help="list the registered controllers and their keys: default, unit, allowed values, "
+        "meaning",
+    )
     # listed in --help only; `auv-mj sweep ...` is parsed by auv_mj.sweep (see main)
     sub.add_parser(
         "sweep",
         add_help=False,
         help="run a scenario over axes of --set keys, resumably, on local processes or Dask "
-        "(docs/sweeps.md; auv-mj sweep --help)",
+        "(docs/sweeps.md; auv-mj sweep --list, auv-mj sweep --help)",
     )
     # listed in --help only; `auv-mj manoeuvre ...` is parsed by auv_mj.manoeuvre_cli (see main)
     sub.add_parser(
@@ -143,6 +180,11 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
     def f(x, fmt="{:.3f}"):
         return "n/a" if x is None else fmt.format(x)
 
+    tracked, settled = settling.removesuffix("_settling_time"), values[settling]
+    if settled is None:  # outputs.settling_time: still at or above the threshold at the end
+        settles = f"{tracked} never stayed below 0.1 m (above it at the end)"
+    else:
+        settles = f"{tracked} < 0.1 m after {settled:.1f} s"
     lines = [
         f"{values['scenario']} ({values['controller'].upper()}): {values['status']}"
         + (f" - {values['message']}" if values["message"] else ""),
@@ -152,9 +194,7 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
         f"  last 100 s: eta_e1 mean {f(values['eta_e1']['mean'])} m, "
         f"eta_e2 mean {f(values['eta_e2']['mean'])} m, |psi_e| mean "
         f"{f(values['abs_psi_e']['mean'])} rad",
-        f"  {settling.removesuffix('_settling_time')} < 0.1 m after "
-        f"{f(values[settling], '{:.1f}')} s; "
-        f"max |tau_u| {f(values['max_abs_tau_u'], '{:.1f}')} N, "
+        f"  {settles}; max |tau_u| {f(values['max_abs_tau_u'], '{:.1f}')} N, "
         f"max |tau_r| {f(values['max_abs_tau_r'], '{:.1f}')} N m",
         f"  outputs in {out}/",
     ]
@@ -192,7 +232,7 @@ def _report(values: dict, out: Path) -> None:
 
 
 def cmd_run(args) -> int:
-    scenario = _resolve(args.scenario, args.overrides)
+    scenario = _resolve(args.scenario, engine_override(args.engine, args.overrides))
     if args.analyze:
         from auv_mj.analysis import check_ct
 
@@ -264,12 +304,13 @@ def cmd_compare(args) -> int:
     from auv_mj import outputs
 
     resolved = []  # everything is read and validated before the output folder is touched
+    overrides = engine_override(args.engine, args.overrides)
     for source in args.scenarios:
         folder = Path(source)
         if folder.is_dir() and (folder / "metrics.json").exists():
             resolved.append(("load", _load_run(folder)))
         else:
-            resolved.append(("run", _resolve(source, args.overrides)))
+            resolved.append(("run", _resolve(source, overrides)))
     names = [item[0].name if how == "load" else item.name for how, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
     runs, table = [], []
@@ -336,9 +377,16 @@ def comparison_table(rows: Sequence[dict]) -> str:
         ("TV(tau_u) per s (N/s)", lambda m: cell(m["total_variation_per_s_u"], "{:.1f}")),
         ("TV(tau_r) per s (N m/s)", lambda m: cell(m["total_variation_per_s_r"], "{:.1f}")),
     ]
-    head = "| metric | " + " | ".join(f"{m['scenario']} ({m['controller'].upper()})" for m in rows)
+
+    def md(text: str) -> str:  # a literal | would end the Markdown cell
+        return text.replace("|", "\\|")
+
+    head = "| metric | " + " | ".join(
+        md(f"{m['scenario']} ({m['controller'].upper()})") for m in rows
+    )
     lines = [head + " |", "|---|" + "---|" * len(rows)]
-    lines += [f"| {name} | " + " | ".join(get(m) for m in rows) + " |" for name, get in spec]
+    for name, get in spec:
+        lines.append(f"| {md(name)} | " + " | ".join(md(get(m)) for m in rows) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -352,7 +400,7 @@ def cmd_replay(args) -> int:
         inputs.check_file(path, "replay", limit=inputs.MAX_RECORDING_BYTES)
     except inputs.InputFileError as exc:
         raise InputError(str(exc)) from None
-    from auv_mj.viz.recording import summarize
+    from auv_mj.viz.recording import describe, summarize
 
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         viewer = shutil.which("rerun")
@@ -364,27 +412,33 @@ def cmd_replay(args) -> int:
         summary = summarize(path)
     except (RuntimeError, OSError, ValueError) as exc:  # rerun's reader on a damaged file
         raise InputError(f"replay {path}: not a readable Rerun recording: {exc}") from None
-    print(f"{path}: no display; verified and summarised instead")
-    print(json.dumps(summary, indent=2))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{path}: no display; verified and summarised instead (--json for everything)")
+        print(describe(summary))
     return EXIT_OK
 
 
 def cmd_scenarios(args) -> int:
     from auv_mj.scenario import builtin_names, load_table
 
-    for name in builtin_names():
-        table, _ = load_table(name)
-        print(f"{name:12s} {table.get('description', '')}")
+    rows = [(name, load_table(name)[0].get("description", "")) for name in builtin_names()]
+    print(columns(rows))
     return EXIT_OK
 
 
 def cmd_controllers(args) -> int:
     from auv_mj import controllers
+    from auv_mj.doctables import CONTROLLER_HEADER, controller_rows
 
+    blocks = []
     for kind in controllers.kinds():
-        cls = controllers.get(kind)
-        keys = ", ".join(f"{k}={v!r}" for k, v in cls.keys().items())
-        print(f"{kind:12s} {cls.description}\n{'':12s} keys: {keys}")
+        rows = controller_rows(kind)  # the table of docs/scenarios.md
+        table = columns([CONTROLLER_HEADER, *rows[1:]]).splitlines()
+        head = f"{kind}: {controllers.get(kind).description}"
+        blocks.append("\n".join([head, *("  " + line for line in table)]))
+    print("\n\n".join(blocks))
     return EXIT_OK
 
 

@@ -27,21 +27,29 @@ PAGE = Path(__file__).resolve().parent.parent / "docs" / "scenarios.md"
 _BLOCK = re.compile(r"(<!-- generated: (\S+) -->\n)(.*?)(<!-- /generated -->)", re.S)
 
 
-def controller_table(kind: str) -> str:
-    """The ``[controller]`` keys of ``kind``: key, default, unit, allowed values, meaning."""
+CONTROLLER_HEADER = ("key", "default", "unit", "allowed", "meaning")
+
+
+def controller_rows(kind: str) -> list[tuple[str, str, str, str, str]]:
+    """The ``[controller]`` keys of ``kind`` as :data:`CONTROLLER_HEADER` rows, ``kind``
+    first: the table of docs/scenarios.md and of ``auv-mj controllers``."""
     cls = controllers.get(kind)
     defaults = cls.keys()
-    lines = [
-        "| key | default | unit | allowed | meaning |",
-        "| --- | --- | --- | --- | --- |",
-        f'| `controller.kind` | `"{kind}"` | | | {cls.description} |',
-    ]
+    rows = [("controller.kind", f'"{kind}"', "", "", cls.description)]
     for f in declared(cls.Params):
         m = f.metadata
-        lines.append(
-            f"| `controller.{f.name}` | `{defaults[f.name]!r}` | {m['unit']} | "
-            f"{m['range'].text()} | {_cell(m['doc'])} |"
+        rows.append(
+            (f"controller.{f.name}", repr(defaults[f.name]), m["unit"], m["range"].text(), m["doc"])
         )
+    return rows
+
+
+def controller_table(kind: str) -> str:
+    """The ``[controller]`` keys of ``kind`` as a Markdown table (:func:`controller_rows`)."""
+    lines = ["| " + " | ".join(CONTROLLER_HEADER) + " |", "| --- | --- | --- | --- | --- |"]
+    for key, default, unit, allowed, meaning in controller_rows(kind):
+        cells = (f"`{key}`", f"`{default}`", unit, allowed, _cell(meaning))
+        lines.append("|" + "|".join(f" {c} " if c else " " for c in cells) + "|")
     return "\n".join(lines) + "\n"
 
 

@@ -1,6 +1,7 @@
 """``auv-mj manoeuvre``: fly a standard manoeuvre of the 6-DOF vehicle and measure it.
 
     auv-mj manoeuvre NAME [--out DIR] [--set KEY=VALUE ...] [--engine python|native] [--force]
+                     [--quiet]
     auv-mj manoeuvre --list
 
 NAME is a registered manoeuvre (:mod:`auv_mj.manoeuvres`: ``turning_circle``, ``zigzag``);
@@ -22,7 +23,6 @@ interrupted (outputs of what was simulated, status "interrupted").
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_mj import manoeuvres, outdir
+from auv_mj.cli_shared import PROG, Parser, add_engine_flag, add_output_flags
 from auv_mj.errors import (
     EXIT_DIVERGED,
     EXIT_INPUT,
@@ -45,17 +46,13 @@ from auv_mj.errors import (
     stopped,
     warnings_as_lines,
 )
-from auv_mj.integrators import ENGINES
 from auv_mj.outputs import write_metrics
 from auv_mj.textio import partial_path, write_atomic
 
-PROG = "auv-mj manoeuvre"
 
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0].replace("``", ""))
+def _parser() -> Parser:
+    p = Parser(prog=f"{PROG} manoeuvre", description=__doc__.split("\n\n")[0].replace("``", ""))
     p.add_argument("name", nargs="?", help="the manoeuvre: " + ", ".join(manoeuvres.names()))
-    p.add_argument("--out", type=Path, help="output folder (default: runs/manoeuvre_<NAME>)")
     p.add_argument(
         "--set",
         dest="overrides",
@@ -64,17 +61,8 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a parameter, e.g. rudder_deg=30 (repeatable; --list shows the keys)",
     )
-    p.add_argument(
-        "--engine", choices=ENGINES, default="native",
-        help="hydrodynamics engine (native: compiled where it can run here; the same numbers "
-        "to 1e-12)",
-    )  # fmt: skip
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="write into an existing folder, first deleting the outputs a previous run left "
-        "there (other files are kept)",
-    )
+    add_engine_flag(p, default="native")
+    add_output_flags(p, "runs/manoeuvre_<NAME>")
     p.add_argument("--list", action="store_true", help="list the manoeuvres and their keys")
     return p
 
@@ -123,7 +111,10 @@ def _main(args) -> int:
     print(summary(result, out))
     status = result.info["status"]
     if status == "diverged":
-        print(f"{PROG}: {name} diverged; what was simulated is kept in {out}/", file=sys.stderr)
+        print(
+            f"{PROG}: manoeuvre {name} diverged; what was simulated is kept in {out}/",
+            file=sys.stderr,
+        )
         return EXIT_DIVERGED
     return EXIT_INTERRUPTED if status == "interrupted" else EXIT_OK
 

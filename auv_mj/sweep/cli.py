@@ -3,23 +3,31 @@ statuses (:mod:`auv_mj.sweep` lists them)."""
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
+from auv_mj.cli_shared import PROG, Parser, add_output_flags, columns
 from auv_mj.errors import guarded, quieten_libraries, signal_flag
 from auv_mj.sweep.execution import EXIT_OK, POOLS, sweep
 from auv_mj.sweep.planning import override_text, plan
-from auv_mj.sweep.spec import InputError, SpecError, load_spec
+from auv_mj.sweep.spec import InputError, SpecError, builtin_sweeps, load_spec
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="auv-mj sweep",
+def _parser() -> Parser:
+    p = Parser(
+        prog=f"{PROG} sweep",
         description="Run a scenario over axes of --set keys (docs/sweeps.md), resumably.",
     )
-    p.add_argument("spec", help="a sweep spec (TOML) or a shipped sweep's name")
-    p.add_argument("--out", type=Path, help="output folder (default: runs/sweeps/<name>)")
+    p.add_argument("spec", nargs="?", help="a sweep spec (TOML) or a shipped sweep's name")
+    p.add_argument(
+        "--list", action="store_true", help="list the shipped sweeps: name, runs, description"
+    )
+    add_output_flags(
+        p,
+        "runs/sweeps/<name>",
+        force_help="write into a folder holding files of a sweep's output names that no sweep "
+        "wrote (they are overwritten), or take over a stale lock; other files are kept",
+    )
     p.add_argument(
         "--workers",
         type=int,
@@ -40,15 +48,8 @@ def _parser() -> argparse.ArgumentParser:
         help="run on a Dask distributed cluster, e.g. tcp://10.0.0.5:8786 "
         "(pip install auv-mj[cluster])",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--dry-run", action="store_true", help="validate and list the runs, run none")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="write into a folder holding files of a sweep's output names that no sweep wrote "
-        "(they are overwritten), or take over a stale lock; other files are kept",
-    )
     return p
 
 
@@ -56,10 +57,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     with signal_flag():
         quieten_libraries()
         args = _parser().parse_args(argv)
-        return guarded(lambda: _main(args), "auv-mj sweep")
+        return guarded(lambda: _main(args), PROG)
+
+
+def listing() -> str:
+    """The shipped sweeps: name, number of runs, description."""
+    rows = [("name", "runs", "description")]
+    for name in builtin_sweeps():
+        spec = load_spec(name)
+        rows.append((name, str(len(plan(spec))), " ".join(spec.description.split())))
+    return columns(rows)
 
 
 def _main(args) -> int:
+    if args.list:
+        print(listing())
+        return EXIT_OK
+    if not args.spec:
+        raise InputError(
+            "give a sweep spec (a TOML file) or a shipped sweep's name: "
+            + ", ".join(builtin_sweeps())
+            + " (auv-mj sweep --list describes them)"
+        )
     if args.workers is not None and args.workers < 0:
         raise InputError(f"--workers must be >= 0, got {args.workers}")
     try:
