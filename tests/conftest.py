@@ -5,14 +5,39 @@ subprocess (the entry point, the rerun CLI, ruff, a fresh interpreter, a worker 
 signal, a benchmark, a convergence study (one history at several step sizes) or dozens of
 whole runs. ``python -m pytest -q`` runs everything; ``python -m pytest -q -m "not slow"`` is
 the quick inner loop.
+
+The suite leaves nothing in the checkout but pytest's own ``.pytest_cache/``: MuJoCo's
+warnings raised outside a run (whose loop collects its own) become Python warnings instead
+of lines appended to ``MUJOCO_LOG.TXT`` in the working folder, Hypothesis keeps its folder
+(example database, caches) in the temporary folder, and pytest-benchmark (if installed; no
+test uses it) is off (``pyproject.toml``), so it creates no ``.benchmarks/``.
 """
 
 from __future__ import annotations
 
+import hashlib
+import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
+
+def _mujoco_warning(message: str) -> None:
+    warnings.warn(f"MuJoCo warning: {message}", RuntimeWarning, stacklevel=2)
+
+
+def _keep_the_checkout_clean() -> None:
+    import mujoco
+    from hypothesis.configuration import set_hypothesis_home_dir
+
+    mujoco.set_mju_user_warning(_mujoco_warning)
+    root = hashlib.sha256(str(Path(__file__).resolve().parents[1]).encode()).hexdigest()[:12]
+    set_hypothesis_home_dir(Path(tempfile.gettempdir()) / f"auv_mj_hypothesis_{root}")
+
+
+_keep_the_checkout_clean()
 
 
 @pytest.fixture(scope="session")
