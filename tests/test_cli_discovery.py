@@ -167,3 +167,25 @@ def test_replay_without_a_display_prints_a_short_summary(tmp_path, capsys, monke
     summary = json.loads(capsys.readouterr().out)
     assert summary["properties"]["metrics"]["status"] == "ok"
     assert summary["entities"]["/plots/errors/position/eta_e1"]["rows"] == 20
+
+
+def test_a_compile_that_takes_long_says_so_once_and_a_cache_load_says_nothing(
+    capsys, monkeypatch
+):
+    import threading
+    import time
+
+    from auv_mj.native import ffi
+
+    monkeypatch.setattr(ffi, "COMPILE_NOTICE_AFTER", 0.05)
+    monkeypatch.setattr(ffi, "_NOTICED", threading.Event())
+    with ffi.compile_lock():
+        pass  # a quick block (a cache load)
+    time.sleep(0.15)
+    assert capsys.readouterr().err == ""
+    for _ in range(2):
+        with ffi.compile_lock():
+            time.sleep(0.3)  # as long as a compile, relative to the threshold
+    err = capsys.readouterr().err.splitlines()
+    assert err == [line for line in err if line.startswith("auv-mj: building the compiled code")]
+    assert len(err) == 1

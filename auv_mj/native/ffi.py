@@ -21,7 +21,9 @@ import contextlib
 import functools
 import hashlib
 import os
+import sys
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -126,6 +128,34 @@ def offsets() -> dict[str, int]:
     return found
 
 
+COMPILE_NOTICE_AFTER = 2.0
+"""s a :func:`compile_lock` block may take before :func:`compile_notice` says the compiled code
+is being built: loading it from numba's cache takes well under a second, building it 10 to 30 s."""
+_NOTICED = threading.Event()  # said once per process
+
+
+def compile_notice(after: float | None = None) -> threading.Timer:
+    """A started timer that, unless cancelled within ``after`` s (default
+    :data:`COMPILE_NOTICE_AFTER`), prints one line on stderr saying the compiled code is being
+    built (once per process)."""
+
+    def say() -> None:
+        if not _NOTICED.is_set():
+            _NOTICED.set()
+            with contextlib.suppress(OSError, ValueError):
+                print(
+                    "auv-mj: building the compiled code (the first run after installing or "
+                    "changing auv_mj/native; up to about half a minute, once)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+
+    timer = threading.Timer(COMPILE_NOTICE_AFTER if after is None else after, say)
+    timer.daemon = True
+    timer.start()
+    return timer
+
+
 @contextlib.contextmanager
 def compile_lock() -> Iterator[None]:
     """Hold an exclusive inter-process lock while numba compiles or loads its on-disk cache.
@@ -135,7 +165,18 @@ def compile_lock() -> Iterator[None]:
     the first run after installing does in a sweep on processes or a Dask cluster. One process
     compiles and writes; the others wait, then load the finished entries. A lock file per user
     and installation in the temporary folder; where ``fcntl`` does not exist (Windows) there is
-    no lock."""
+    no lock. A block that lasts longer than a cache load says so on stderr
+    (:func:`compile_notice`)."""
+    notice = compile_notice()
+    try:
+        with _file_lock():
+            yield
+    finally:
+        notice.cancel()
+
+
+@contextlib.contextmanager
+def _file_lock() -> Iterator[None]:
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not on the platforms CI runs
