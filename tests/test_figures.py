@@ -251,3 +251,20 @@ def test_viz_reads_results_only():
     project = {m for m in modules if m.split(".")[0] == "auv_mj"}
     assert not roots & {"mujoco", "controllers"}, roots
     assert project <= {"auv_mj.signals"}, project  # the schema, plain data
+
+
+def test_legends_write_every_symbol_as_mathtext():
+    """The inputs legend reads $\\tau_u$ (applied) beside $\\tau_{cu}$ (before saturation), not
+    a LaTeX symbol beside plain ``tau_cu``: signal legends are turned into mathtext alike."""
+    import re
+
+    from auv_mj.viz.figures import _tex
+
+    assert _tex("tau_cu (before saturation)") == r"$\tau_{cu}$ (before saturation)"
+    assert _tex("Delta_x (true, eq. 11)") == r"$\Delta_{x}$ (true, eq. 11)"
+    assert _tex("S1 (eq. 36)") == "S1 (eq. 36)"
+    assert _tex(r"$\tau_u$ (applied)") == r"$\tau_u$ (applied)"
+    for kind in controllers.kinds():
+        for sig in controllers.get(kind).schema().signals:
+            plain = re.sub(r"\$[^$]*\$", "", _tex(sig.label))
+            assert not re.search(r"\b(tau|Delta|eta|psi)_\w", plain), (kind, sig.label)

@@ -48,17 +48,15 @@ ignored when picking extremes.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
-import matplotlib
 import numpy as np
-
-matplotlib.use("Agg")  # files only, never a display
-import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from auv_mj.signals import Panel, Schema, Signal, wrap_angles
@@ -213,21 +211,62 @@ def _skip(name: str, why: str) -> None:
 # drawing helpers
 
 
+# Margins in inches, fixed: matplotlib's constrained layout would draw every figure twice
+# (once to measure, once to save), which was half of a run's figure time (docs/performance.md)
+MARGIN_LEFT, MARGIN_RIGHT, MARGIN_BOTTOM, MARGIN_TOP = 0.85, 0.2, 0.5, 0.35
+SUPTITLE_SPACE = 0.3  # in, above the axes' titles when the figure has a suptitle
+ROW_GAP = 0.55  # in, between stacked axes (an axes title and the tick labels above it)
+PNG_OPTIONS = {"compress_level": 1}  # zlib: quicker than PIL's default 6; files ~12 % larger
+
+
 @contextmanager
 def _figure(nrows: int = 1, height: float = FIGSIZE[1]) -> Iterator[tuple[Figure, list[Axes]]]:
-    """A figure with ``nrows`` stacked axes (shared t axis); always closed on exit."""
-    fig, axes = plt.subplots(
-        nrows, 1, sharex=True, squeeze=False, figsize=(FIGSIZE[0], height), layout="constrained"
+    """A figure with ``nrows`` stacked axes (shared t axis) on an Agg canvas of its own (no
+    pyplot, no display, nothing kept after the block)."""
+    fig = Figure(figsize=(FIGSIZE[0], height))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, 1, sharex=True, squeeze=False)
+    yield fig, list(axes[:, 0])
+
+
+def _layout(fig: Figure) -> None:
+    """Fixed margins (:data:`MARGIN_LEFT` ...), room for the suptitle when there is one."""
+    width, height = fig.get_size_inches()
+    top = MARGIN_TOP + (SUPTITLE_SPACE if fig._suptitle is not None else 0.0)
+    nrows = len(fig.axes) - sum(1 for ax in fig.axes if ax.get_label() == "<colorbar>")
+    fig.subplots_adjust(
+        left=MARGIN_LEFT / width,
+        right=1.0 - MARGIN_RIGHT / width,
+        bottom=MARGIN_BOTTOM / height,
+        top=1.0 - top / height,
+        hspace=ROW_GAP / max((height - MARGIN_BOTTOM - top - ROW_GAP * (nrows - 1)) / nrows, 0.1),
     )
-    try:
-        yield fig, list(axes[:, 0])
-    finally:
-        plt.close(fig)
 
 
 def _save(fig: Figure, path: Path, written: list[Path]) -> None:
-    fig.savefig(path, dpi=DPI)
+    _layout(fig)
+    fig.savefig(path, dpi=DPI, pil_kwargs=PNG_OPTIONS)
     written.append(path)
+
+
+_GREEK = "alpha|beta|gamma|delta|Delta|eta|theta|lambda|mu|nu|xi|pi|rho|sigma|tau|phi|psi|omega"
+_SYMBOL = re.compile(rf"\b({_GREEK})_([A-Za-z0-9]+)\b|\b({_GREEK})\b")
+
+
+def _tex(label: str) -> str:
+    """A signal's plain-text legend with its symbols as mathtext, so every legend entry of a
+    figure reads alike: ``tau_cu (before saturation)`` -> ``$\\tau_{cu}$ (before saturation)``,
+    ``Delta_x estimate (DO)`` -> ``$\\Delta_{x}$ estimate (DO)``. Text already holding ``$`` is
+    left as it is."""
+    if "$" in label:
+        return label
+
+    def symbol(m: re.Match) -> str:
+        if m.group(3):
+            return rf"$\{m.group(3)}$"
+        return rf"$\{m.group(1)}_{{{m.group(2)}}}$"
+
+    return _SYMBOL.sub(symbol, label)
 
 
 def _plot_t(ax: Axes, t: np.ndarray, y: np.ndarray, **kw: object) -> None:
@@ -474,7 +513,7 @@ def run_figures(
                     if _has(s, sig.name):
                         _plot_t(
                             ax, t, s[sig.name], color=f"C{k + 1}", linewidth=1.0, alpha=0.4,
-                            label=sig.label,
+                            label=_tex(sig.label),
                         )  # fmt: skip
                         secondary.append(s[sig.name])
                 limit = _float(info, lkey)
@@ -499,7 +538,7 @@ def run_figures(
             for ax, (panel, sigs) in zip(axes, drawn, strict=True):
                 for k, sig in enumerate(_truth_first(sigs)):
                     y = wrap_angles(s[sig.name]) if sig.angle else s[sig.name]
-                    _plot_t(ax, t, y, label=sig.label, **_style(sig, k))
+                    _plot_t(ax, t, y, label=_tex(sig.label), **_style(sig, k))
                 ax.set_ylabel(_ylabel(panel, sigs))
                 ax.set_title(panel.title)
             fig.suptitle(f"{label}: {drawn[0][0].figure_title or figure}")
@@ -707,8 +746,8 @@ def compare_figures(
                         y = wrap_angles(s[sig.name]) if sig.angle else s[sig.name]
                         style = _style(sig, k, color=c)
                         zorder = z(i) + (0.0 if sig.style == "truth" else 0.5 / (n + 1))
-                        _plot_t(ax, s["t"], y, zorder=zorder, label=f"{_label(info)} {sig.label}",
-                                **style)  # fmt: skip
+                        name = f"{_label(info)} {_tex(sig.label)}"
+                        _plot_t(ax, s["t"], y, zorder=zorder, label=name, **style)
                 ax.set_ylabel(f"[{', '.join(sorted(units))}]" if units else "")
                 ax.set_title(title)
             fig.suptitle(titles[figure][:1].upper() + titles[figure][1:])
