@@ -276,46 +276,79 @@ def test_an_episode_is_recorded_to_rrd(tmp_path) -> None:
     assert "/world/auv" in summary["entities"] and "/world/desired" in summary["entities"]
 
 
-@pytest.mark.filterwarnings("ignore:.*(DISPLAY|GLFW library).*")  # GLFW, tried without one
-def test_render_makes_a_frame_or_names_mujoco_gl() -> None:
-    env = TrackingEnv(render_mode="rgb_array", width=64, height=48)
-    env.reset(seed=0)
+def _pixels(frame: np.ndarray) -> dict[str, int]:
+    """How many pixels of a frame have the colour of each drawn thing."""
+    r, g, b = (frame[..., i].astype(int) for i in range(3))
+    return {
+        "path": int((frame.max(axis=-1) < 70).sum()),  # the desired path: dark
+        "desired": int(((g > r + 60) & (g > b + 60)).sum()),  # the desired point: green
+        "error": int(((r > g + 80) & (r > b + 80)).sum()),  # vehicle to desired point: red
+        "vehicle": int(((r > 150) & (g > 120) & (b < 90)).sum()),  # its heading arrow: yellow
+        "trail": int(((b > r + 90) & (b > g + 20)).sum()),  # the vehicle's past path: blue
+    }
+
+
+@pytest.mark.filterwarnings("ignore:auv_mj.envs. no display")
+def test_render_shows_path_desired_point_trail_and_vehicle_headless() -> None:
+    """In this process MuJoCo was imported before auv_mj.envs, with no MUJOCO_GL: on a
+    machine without a display the env still renders offscreen (the headless backend's context
+    handed to the renderer), and the frame shows every element, in view, after 20 s."""
+    from auv_mj.envs import gl_backend
+
+    env = TrackingEnv(render_mode="rgb_array", t_end=30.0)
+    policy = ControllerPolicy(env)
+    obs, info = env.reset(seed=0)
     try:
+        for _ in range(round(20.0 / env.control_period)):
+            obs, *_, info = env.step(policy(obs, info))
         frame = env.render()
-    except RuntimeError as exc:  # no offscreen OpenGL context in this process
-        assert "MUJOCO_GL=egl" in str(exc) and "MUJOCO_GL=osmesa" in str(exc)
-    else:
-        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+    except RuntimeError as exc:
+        if gl_backend.has_display() or gl_backend.headless_backend() is not None:
+            raise
+        pytest.skip(f"neither a display nor EGL/OSMesa here: {exc}")
     finally:
         env.close()
+    assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8
+    seen = _pixels(frame)
+    assert min(seen.values()) >= 50, seen
     with warnings.catch_warnings(record=True):
         assert TrackingEnv().render() is None  # no render_mode
 
 
 @pytest.mark.slow
-def test_render_with_egl_in_a_fresh_interpreter() -> None:
-    """Where Mesa's or a GPU's EGL exists, MUJOCO_GL=egl renders headless; check_env then
-    also checks the render mode."""
+def test_check_env_renders_with_no_environment_variable_set() -> None:
+    """A fresh interpreter with neither DISPLAY nor MUJOCO_GL: importing auv_mj.envs picks
+    the headless backend, says so once, and check_env passes with its render check."""
     code = (
-        "import warnings, gymnasium as gym, numpy as np\n"
+        "import os, warnings, gymnasium as gym\n"
         "import auv_mj.envs as envs\n"
         "from gymnasium.utils.env_checker import check_env\n"
+        "print('GL', os.environ.get('MUJOCO_GL'))\n"
         "env = gym.make(envs.TRACKING_ID, t_end=1.0, render_mode='rgb_array')\n"
         "env.reset(seed=0)\n"
-        "try:\n"
+        "with warnings.catch_warnings(record=True) as said:\n"
+        "    warnings.simplefilter('always')\n"
         "    frame = env.render()\n"
-        "except RuntimeError as exc:\n"
-        "    print('NOGL', exc); raise SystemExit(0)\n"
+        "    env.render()\n"
+        "print('SAID', sum('offscreen' in str(w.message) for w in said))\n"
         "warnings.simplefilter('ignore')\n"
         "check_env(env.unwrapped)\n"
         "print('FRAME', frame.shape, frame.dtype, int(frame.std() > 5))\n"
     )
-    env = {**os.environ, "MUJOCO_GL": "egl"}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM")
+    }
+    from auv_mj.envs import gl_backend
+
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
         timeout=120, check=False,
     )  # fmt: skip
+    if gl_backend.headless_backend() is None:
+        pytest.skip("neither EGL nor OSMesa installed (.ci/run installs them)")
     assert out.returncode == 0, out.stderr
-    if out.stdout.startswith("NOGL"):
-        pytest.skip(f"no EGL here: {out.stdout.strip()}")
+    assert f"GL {gl_backend.headless_backend()}" in out.stdout
+    assert "SAID 1" in out.stdout  # once, on the first frame
     assert "FRAME (360, 480, 3) uint8 1" in out.stdout

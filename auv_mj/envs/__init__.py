@@ -4,7 +4,8 @@ Importing this package registers ``auv_mj/Tracking-v0`` (:class:`TrackingEnv`) w
 Gymnasium, so ``gymnasium.make("auv_mj/Tracking-v0", scenario="case1")`` works after
 ``import auv_mj.envs``, and ``gymnasium.make("auv_mj.envs:auv_mj/Tracking-v0")`` imports it by
 itself (Gymnasium 1.x loads no plugin entry points). ``docs/envs.md`` documents the
-observation, action, reward, options and rendering.
+observation, action, reward, options and rendering. On a machine without a display, importing
+it before mujoco picks MuJoCo's headless OpenGL backend (:mod:`auv_mj.envs.gl_backend`).
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ except ModuleNotFoundError as exc:  # pragma: no cover - the extra is missing
         "auv_mj.envs needs Gymnasium: pip install 'auv-mj[gym]' (or gymnasium>=1.4)"
     ) from exc
 
+import auv_mj.envs.gl_backend  # noqa: F401 - first: it sets MUJOCO_GL before mujoco loads
 from auv_mj.envs.policy import ControllerPolicy
+from auv_mj.envs.rendering import RENDER_HELP
 from auv_mj.envs.tracking import (
     DEFAULT_PREVIEW,
     DEFAULT_RANDOM_START,
     OBS_NAMES,
     OPTION_KEYS,
-    RENDER_HELP,
     RewardWeights,
     TrackingEnv,
 )

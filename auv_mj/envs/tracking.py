@@ -65,6 +65,7 @@ from gymnasium import spaces
 
 from auv_mj import callbacks, outputs
 from auv_mj.disturbances import Disturbance
+from auv_mj.envs import rendering
 from auv_mj.plant import Plant
 from auv_mj.scenario import Scenario, ScenarioError, load_table, resolve, source_dir
 from auv_mj.signals import LOOP_SIGNALS, Schema, wrap_angle
@@ -94,13 +95,6 @@ OPTION_KEYS = (
 )  # fmt: skip
 """What ``reset(options=...)`` may give; each key given replaces the constructor's value of
 the same name for that episode only."""
-
-RENDER_HELP = (
-    "render_mode='rgb_array' draws through mujoco.Renderer, which needs an offscreen OpenGL "
-    "context; set MUJOCO_GL=egl (a GPU driver or Mesa's EGL) or MUJOCO_GL=osmesa (software "
-    "rendering, needs libOSMesa) in the environment before Python imports mujoco"
-)
-
 
 @dataclass(frozen=True)
 class RewardWeights:
@@ -341,6 +335,7 @@ class TrackingEnv(gym.Env):
         self._entered = False  # the plant's callback is registered (an episode runs)
         self._plant_key: tuple | None = None
         self._renderer = None
+        self._trail = rendering.Trail(self.control_period)
         self._recorder = None
         self.episode = -1
         self.status = "not reset"
@@ -468,6 +463,7 @@ class TrackingEnv(gym.Env):
         meas = plant.state
         ref = self._future[0]
         self._meas, self._ref = meas, ref
+        self._trail.restart(meas[0], meas[1])
         obs, _, _, _ = self._observe(meas, ref)
         self._hold_callback()
         return obs, self._info()
@@ -530,6 +526,8 @@ class TrackingEnv(gym.Env):
         self._head = head = head + 1 if head + 1 < n_future else 0
         ref = future[head]  # sample(k dt)
         self._meas, self._ref = meas, ref
+        if self.render_mode is not None:
+            self._trail.add(meas[0], meas[1])
         obs, eta_e1, cos_e, finite = self._observe(meas, ref)
 
         inv_scale, half_heading, half_effort = self._weights
@@ -691,37 +689,22 @@ class TrackingEnv(gym.Env):
 
     # --- rendering -------------------------------------------------------------------------
     def render(self) -> np.ndarray | None:
-        """An RGB frame (height x width x 3, uint8) of the hull, a camera following it, and
-        a green sphere at the desired position; needs an offscreen OpenGL context
-        (:data:`RENDER_HELP`)."""
+        """An RGB frame (height x width x 3, uint8): the hull, the desired path around now,
+        the desired point, the tracking error and the trail, from a camera that keeps them in
+        view (:mod:`auv_mj.envs.rendering`); offscreen on a machine without a display
+        (:data:`auv_mj.envs.rendering.RENDER_HELP`)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode (use render_mode='rgb_array')")
             return None
         if self.plant is None:
             raise RuntimeError("render() before reset()")
         if self._renderer is None:
-            self._renderer = make_renderer(self.plant.model, self.height, self.width)
-        renderer = self._renderer
-        x, y, psi = self._meas[:3]
-        camera = mujoco.MjvCamera()
-        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        camera.lookat[:] = (x, y, 0.0)
-        camera.distance = 4.0
-        camera.azimuth = math.degrees(psi) + 150.0
-        camera.elevation = -30.0
-        renderer.update_scene(self.plant.data, camera=camera)
-        scene = renderer.scene
-        if scene.ngeom < scene.maxgeom:  # the desired position
-            mujoco.mjv_initGeom(
-                scene.geoms[scene.ngeom],
-                mujoco.mjtGeom.mjGEOM_SPHERE,
-                np.array([0.08, 0.0, 0.0]),
-                np.array([self._ref.x, self._ref.y, 0.0]),
-                np.eye(3).ravel(),
-                np.array([0.2, 0.8, 0.2, 1.0], dtype=np.float32),
-            )
-            scene.ngeom += 1
-        return renderer.render()
+            self._renderer = rendering.make_renderer(self.plant.model, self.height, self.width)
+        path = rendering.desired_path(self.trajectory.sample, self.t)
+        desired = (self._ref.x, self._ref.y)
+        return rendering.draw(
+            self._renderer, self.plant.data, self._meas, desired, path, self._trail
+        )
 
     def _close_renderer(self) -> None:
         if self._renderer is not None:
@@ -753,14 +736,3 @@ class TrackingEnv(gym.Env):
         if getattr(self, "_entered", False):
             self._entered = False
             self.plant.__exit__(None, None, None)
-
-
-def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
-    """A :class:`mujoco.Renderer`, or RuntimeError naming MUJOCO_GL when no offscreen OpenGL
-    context can be made (:data:`RENDER_HELP`)."""
-    try:
-        return mujoco.Renderer(model, height, width)
-    except Exception as exc:
-        raise RuntimeError(
-            f"{RENDER_HELP} (MuJoCo could not make one: {type(exc).__name__}: {exc})"
-        ) from exc
