@@ -67,7 +67,6 @@ from auv_mj.viz.recording_layout import (
     SIGNALS,
     TIMELINE,
 )
-from auv_mj.viz.recording_reader import describe, summarize
 from auv_mj.viz.recording_writer import FLUSH_TIMEOUT, RunRecorder, read_obj, writer_stuck
 
 __all__ = [
@@ -82,9 +81,17 @@ __all__ = [
     "SIGNALS",
     "TIMELINE",
     "RunRecorder",
-    "describe",
     "read_obj",
-    "summarize",
     "write_comparison",
     "writer_stuck",
 ]
+
+
+def __getattr__(name: str):
+    # the reader (rerun's RrdReader and pyarrow.compute, 0.06 s to import) only for those who
+    # read: `auv-mj run` writes a recording through this module and never reads one back
+    if name in ("describe", "summarize"):
+        from auv_mj.viz import recording_reader
+
+        return getattr(recording_reader, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
