@@ -6,9 +6,10 @@ Each repetition runs ``python -m auv_mj run case1 --out DIR --quiet`` in a fresh
 under ``-X importtime`` with ``PYTHONPATH`` set to the checkout (this one, then each
 ``--against`` tree, alternated so that load elsewhere on the machine hits them alike) and
 records its wall time, its CPU time (user + system, from ``wait4``) and what its imports cost,
-grouped by what pulls them in. One more run of this checkout's pipeline in this process
+grouped by what pulls them in. Runs of this checkout's pipeline in this process
 (``measure.outputs_breakdown``: the same ``simulate_into`` as the command) times its parts:
-the closed loop, the CSV, the recording, the figures, the metrics. Prints medians over the
+the closed loop, the CSV, the recording, the figures, the metrics (``--reps`` times after a
+warm-up run). Prints medians over the
 repetitions as Markdown tables (``docs/performance.md``, "The whole command"). No test
 depends on these timings.
 """
@@ -102,10 +103,12 @@ def main(argv: list[str] | None = None) -> int:
 
     from auv_mj.scenario import load
 
-    parts = measure.outputs_breakdown(load("case1"))  # warm: this process compiled it once
-    parts = measure.outputs_breakdown(load("case1"))
-    print("\n| part of simulate_into (in process) | s |\n|---|---|")
-    for key, value in parts.items():
+    scenario = load("case1")
+    measure.outputs_breakdown(scenario)  # warm-up: the first run in a process loads more
+    runs = [measure.outputs_breakdown(scenario) for _ in range(args.reps)]
+    print("\n| part of simulate_into (in process), s, median | s |\n|---|---|")
+    for key in runs[0]:
+        value = statistics.median(r[key] for r in runs)
         print(f"| {measure.OUTPUT_PARTS.get(key, key)} | {value:.2f} |")
     return 0
 
