@@ -111,22 +111,7 @@ def _parser() -> Parser:
         help="then analyze the run against the paper's bounds (auv-mj analyze; CT runs only)",
     )
     common(run, "runs/<name>")
-    ana = sub.add_parser(
-        "analyze",
-        help="check a CT run against the paper's theory, eqs. (17)-(35): analysis.json, "
-        "analysis/*.png (docs/theory.md)",
-    )
-    ana.add_argument("run_dir", type=Path, help="a run folder (auv-mj run's --out)")
-    ana.add_argument("--no-figures", action="store_true", help="write analysis.json only")
-    ana.add_argument(
-        "--record", action="store_true", help="also write the analysis' signals to analysis.rrd"
-    )
-    ana.add_argument(
-        "--no-resimulate",
-        action="store_true",
-        help="estimate and check (17) on the logged samples only, without simulating the run "
-        "again at every physics step",
-    )
+    _add_analyze(sub)
     cmp_ = sub.add_parser("compare", help="run or load several scenarios and overlay them")
     cmp_.add_argument("scenarios", nargs="+", help="built-in names, TOML paths or run folders")
     common(cmp_, "runs/compare-<names>")
@@ -159,6 +144,26 @@ def _parser() -> Parser:
         "depth_step) and measure it: NAME.csv, NAME.png, metrics.json (docs/6dof.md)",
     )
     return p
+
+
+def _add_analyze(sub) -> None:
+    """``auv-mj analyze``'s parser."""
+    ana = sub.add_parser(
+        "analyze",
+        help="check a CT run against the paper's theory, eqs. (17)-(35): analysis.json, "
+        "analysis/*.png (docs/theory.md)",
+    )
+    ana.add_argument("run_dir", type=Path, help="a run folder (auv-mj run's --out)")
+    ana.add_argument("--no-figures", action="store_true", help="write analysis.json only")
+    ana.add_argument(
+        "--record", action="store_true", help="also write the analysis' signals to analysis.rrd"
+    )
+    ana.add_argument(
+        "--no-resimulate",
+        action="store_true",
+        help="estimate and check (17) on the logged samples only, without simulating the run "
+        "again at every physics step",
+    )
 
 
 def _resolve(source: str, overrides: Sequence[str]):
