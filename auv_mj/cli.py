@@ -45,6 +45,7 @@ from auv_mj.cli_shared import (
     add_engine_flag,
     add_output_flags,
     columns,
+    end_program,
     engine_override,
 )
 from auv_mj.errors import (
@@ -53,7 +54,6 @@ from auv_mj.errors import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     InputError,
-    exit_program,
     guarded,
     program_signals,
     quieten_libraries,
@@ -472,9 +472,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry() -> None:
-    """The ``auv-mj`` program: :func:`main`, then exit with its status."""
+    """The ``auv-mj`` program: :func:`main`, then exit with its status
+    (:func:`auv_mj.cli_shared.end_program`)."""
     program_signals()
-    exit_program(main())
+    end_program(main())
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 """What every ``auv-mj`` subcommand shares: the program's name and its one error prefix, the
 argument parser, the flags that mean the same everywhere, and text columns for the listings.
 
+- :func:`end_program` ends the program without the interpreter's teardown once the command
+  is done.
 - Errors, argparse's included, read ``auv-mj: error: ...`` whichever subcommand raised them
   (:class:`Parser`; :func:`auv_mj.errors.guarded` is called with :data:`PROG`).
 - ``--out DIR``, ``--force`` and ``--quiet`` (:func:`add_output_flags`) and ``--engine
@@ -13,12 +15,17 @@ argument parser, the flags that mean the same everywhere, and text columns for t
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
+import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from auv_mj.errors import EXIT_INPUT, InputError, one_line
+from auv_mj.errors import EXIT_INPUT, InputError, exit_program, one_line
 from auv_mj.integrators import ENGINES
 
 PROG = "auv-mj"
@@ -87,3 +94,29 @@ def columns(rows: Sequence[Sequence[str]], gap: str = "  ") -> str:
         lines.append(gap.join(cells).rstrip())
     return "\n".join(lines)
 
+
+def end_program(status: int) -> NoReturn:
+    """End the ``auv-mj`` program with ``status`` once the command is done (its outputs final,
+    its folder's lock released): stdout and stderr flushed, the exit handlers run (``atexit``:
+    Rerun's shutdown, logging, temporary folders, multiprocessing), then ``os._exit``. That
+    skips the interpreter's teardown of every module and object a run loaded (MuJoCo, numba,
+    Rerun, matplotlib): 0.7 to 1 s of wall time after ``auv-mj run case1`` on the project's
+    2-core machine (docs/performance.md). With another non-daemon thread still running, or a
+    Rerun writer stuck (:func:`auv_mj.errors.exit_program` ends that case at once), the
+    ordinary exit (:func:`auv_mj.errors.exit_program`)."""
+    recording = sys.modules.get("auv_mj.viz.recording_writer")
+    others = [t for t in threading.enumerate() if t is not threading.main_thread()]
+    if any(t.is_alive() and not t.daemon for t in others) or (
+        recording is not None and recording.writer_stuck()
+    ):
+        exit_program(status)
+    for s in (signal.SIGINT, signal.SIGTERM):  # the status is decided: a late signal is not
+        signal.signal(s, signal.SIG_IGN)  # another one (as exit_program has it)
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    atexit._run_exitfuncs()  # CPython's own exit handlers, as a normal exit runs them
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(status)

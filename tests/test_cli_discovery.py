@@ -189,3 +189,39 @@ def test_a_compile_that_takes_long_says_so_once_and_a_cache_load_says_nothing(
     err = capsys.readouterr().err.splitlines()
     assert err == [line for line in err if line.startswith("auv-mj: building the compiled code")]
     assert len(err) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("thread", [False, True])
+def test_the_program_ends_after_its_exit_handlers_and_its_threads(thread):
+    """``end_program`` runs the exit handlers and ends with the status, skipping the
+    interpreter's teardown; with a non-daemon thread still running it takes the ordinary exit,
+    which waits for the thread."""
+    import subprocess
+    import sys
+
+    from helpers import ROOT
+
+    code = (
+        "import atexit, threading, time\n"
+        "from auv_mj.cli_shared import end_program\n"
+        "class Held:\n"
+        "    def __del__(self):\n"
+        "        print('teardown', flush=True)\n"
+        "held = Held()\n"
+        "atexit.register(lambda: print('handler ran', flush=True))\n"
+        f"if {thread}:\n"
+        "    threading.Thread(target=lambda: (time.sleep(0.3), print('thread done'))).start()\n"
+        "print('body done', flush=True)\n"
+        "end_program(3)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
+    assert out.returncode == 3, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "body done" and "handler ran" in lines
+    if thread:  # the ordinary exit: the thread joined, then the handlers, then the teardown
+        assert lines.index("thread done") < lines.index("handler ran") < lines.index("teardown")
+    else:  # the handlers, and no teardown
+        assert lines == ["body done", "handler ran"]
