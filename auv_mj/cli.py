@@ -368,13 +368,16 @@ def comparison_table(rows: Sequence[dict]) -> str:
     def cell(v, fmt="{:.3f}"):
         return "n/a" if v is None else fmt.format(v)
 
+    def settled(v):  # None: above 0.1 m at the end (outputs.settling_time)
+        return "never" if v is None else f"{v:.1f}"
+
     spec = [
         ("status", lambda m: m["status"]),
         ("eta_e1 mean, last 100 s (m)", lambda m: cell(m["eta_e1"]["mean"])),
         ("eta_e1 max, last 100 s (m)", lambda m: cell(m["eta_e1"]["max"])),
         ("eta_e2 mean, last 100 s (m)", lambda m: cell(m["eta_e2"]["mean"])),
         ("|psi_e| mean, last 100 s (rad)", lambda m: cell(m["abs_psi_e"]["mean"])),
-        ("eta_e2 < 0.1 m after (s)", lambda m: cell(m["eta_e2_settling_time"], "{:.1f}")),
+        ("eta_e2 < 0.1 m after (s)", lambda m: settled(m["eta_e2_settling_time"])),
         ("max |tau_u| (N)", lambda m: cell(m["max_abs_tau_u"], "{:.1f}")),
         ("max |tau_r| (N m)", lambda m: cell(m["max_abs_tau_r"], "{:.1f}")),
         ("time above tau_u limit (s)", lambda m: cell(m["time_above_limit_u"], "{:.2f}")),

@@ -147,6 +147,10 @@ def test_comparison_table_has_the_same_cells_on_every_row():
     cells = [len(re.split(r"(?<!\\)\|", row)) for row in rows]
     assert len(set(cells)) == 1, cells
     assert any(r"\|psi_e\|" in row for row in rows)
+    settling = next(row for row in rows if row.startswith("| eta_e2 < 0.1 m after"))
+    assert settling.endswith("| 7.5 | 7.5 |")
+    text = comparison_table([{**METRICS, "eta_e2_settling_time": None}])
+    assert "| eta_e2 < 0.1 m after (s) | never |" in text
 
 
 def test_replay_without_a_display_prints_a_short_summary(tmp_path, capsys, monkeypatch):
