@@ -99,6 +99,7 @@ def test_engine_flag_is_the_scenario_key(tmp_path):
     assert metrics[0]["engine"] == metrics[1]["engine"] == {
         "loop": "python",
         "hydrodynamics": "python",
+        "why_python": None,  # the scenario asked for the Python engine
     }
     assert metrics[0]["eta_e1"] == metrics[1]["eta_e1"]
 
