@@ -758,7 +758,7 @@ def write_outputs(
     ``folder``, each written under a temporary name and renamed; returns the paths written.
     ``own`` (:class:`auv_mj.outdir.Owned`) records them in the folder's manifest."""
     from auv_mj.runner import publish_dir
-    from auv_mj.textio import partial_path
+    from auv_mj.textio import fresh_dir, partial_path, reserve
 
     folder = Path(folder)
     written: list[Path] = []
@@ -771,7 +771,7 @@ def write_outputs(
         from auv_mj.errors import warnings_as_lines
         from auv_mj.viz.theory_figures import analysis_figures
 
-        tmp = folder / "analysis.partial"
+        tmp = fresh_dir(folder / "analysis.partial")
         with warnings_as_lines():
             analysis_figures(series, report, tmp)
         paths = publish_dir(tmp, folder / "analysis")
@@ -784,7 +784,7 @@ def write_outputs(
 
         rrd = folder / "analysis.rrd"
         partial = partial_path(rrd)
-        analysis_recording(partial, series, report)
+        analysis_recording(reserve(partial), series, report)
         os.replace(partial, rrd)
         note(rrd)
         written.append(rrd)

@@ -48,8 +48,9 @@ from auv_mj.errors import (
     stopped,
     warnings_as_lines,
 )
-from auv_mj.runner import publish_dir, run_info, simulate_into
-from auv_mj.textio import partial_path
+from auv_mj.runner import RUN_OUTPUTS, publish_dir, run_info, simulate_into
+from auv_mj.textio import fresh_dir, partial_path, reserve
+from auv_mj.usercode import check_contract
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -193,13 +194,16 @@ def _report(values: dict, out: Path) -> None:
 
 def cmd_run(args) -> int:
     scenario = _resolve(args.scenario, args.overrides)
+    check_contract(scenario)  # a controller that breaks its declaration: exit 2, nothing written
+    names = RUN_OUTPUTS
     if args.analyze:
-        from auv_mj.analysis import check_ct
+        from auv_mj.analysis import OUTPUTS, check_ct
 
         check_ct(scenario, f"run --analyze: scenario {scenario.name}")
+        names += OUTPUTS
     out = args.out or Path("runs") / scenario.name
     report = None
-    with outdir.owned(out, "run", force=args.force) as own:
+    with outdir.owned(out, "run", force=args.force, outputs=names) as own:
         if stopped():
             raise KeyboardInterrupt
         values = simulate_into(
@@ -222,7 +226,10 @@ def cmd_analyze(args) -> int:
 
     folder = args.run_dir
     load_run(folder)  # bad input is refused before the folder is touched
-    with outdir.owned(folder, "run", force=False, resume=True) as own:
+    with outdir.owned(
+        folder, "analyze", force=False, resume=True, outputs=OUTPUTS, kind="run",
+        label="run folder",
+    ) as own:  # fmt: skip
         old = [f for f in own.previous if f.split("/")[0] in OUTPUTS]
         own.files = [f for f in own.previous if f not in old]
         for rel in old:  # a previous analysis' outputs: replaced, not left stale
@@ -270,11 +277,15 @@ def cmd_compare(args) -> int:
             resolved.append(("load", _load_run(folder)))
         else:
             resolved.append(("run", _resolve(source, args.overrides)))
+            check_contract(resolved[-1][1])
     names = [item[0].name if how == "load" else item.name for how, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
     runs, table = [], []
     status = EXIT_OK
-    with outdir.owned(out, "compare", force=args.force) as own:
+    subfolders = [f"{name}/{n}" for (how, _), name in zip(resolved, names, strict=True)
+                  if how == "run" for n in RUN_OUTPUTS]  # fmt: skip
+    written = (".compare", "comparison.md", "recording.rrd", *subfolders)
+    with outdir.owned(out, "compare", force=args.force, outputs=written) as own:
         for how, item in resolved:
             if stopped():
                 break  # interrupted: compare what has run, start nothing new
@@ -293,7 +304,7 @@ def cmd_compare(args) -> int:
             status = max(status, _exit_status(values))
         from auv_mj.viz.figures import compare_figures
 
-        figures = out / ".compare.partial"
+        figures = fresh_dir(out / ".compare.partial")
         own.plan(out / ".compare", out / "comparison.md", out / "recording.rrd")
         with warnings_as_lines():
             compare_figures(runs, figures)
@@ -306,7 +317,7 @@ def cmd_compare(args) -> int:
 
             rrd = out / "recording.rrd"
             partial = partial_path(rrd)
-            write_comparison(partial, runs, table)
+            write_comparison(reserve(partial), runs, table)
             os.replace(partial, rrd)
             own.add(rrd)
     print(text)

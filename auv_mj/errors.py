@@ -7,13 +7,19 @@ documented exit status (the README's Troubleshooting table).
 | 1 | internal error, or writing failed (disk full, ...) |
 | 2 | bad input (a field, a file, an output folder owned by another writer); nothing written |
 | 3 | the run diverged |
-| 130 | interrupted by SIGINT or SIGTERM |
+| 130, 143 | interrupted by SIGINT (130) or SIGTERM (143) |
 | 141 | the reader of the output went away (``auv-mj ... | head``); nothing more is printed |
 
 Signals: :func:`signal_flag` is entered first thing in ``main``. The first SIGINT or
 SIGTERM only sets a flag (:func:`stopped`), which the run polls and every command checks
 between its steps, so a signal during start-up (importing MuJoCo) or while outputs are
-written is never half an import or half a file; a second one interrupts at once.
+written is never half an import or half a file; a second one interrupts at once. Code that
+may never reach a poll point (a user's controller that sleeps or loops, run inside
+:func:`interruptible`) is interrupted anyway: the first signal also starts a timer, and if no
+poll point has seen the flag within :data:`GRACE` seconds, the timer's handler raises
+``KeyboardInterrupt`` in the main thread (Python runs handlers between bytecodes, which also
+ends a ``time.sleep``). The exit status of an interrupted command is 128 + the signal's
+number (:func:`interrupted_status`: 130 for SIGINT, 143 for SIGTERM).
 
 Third-party output: Python warnings raised by a command are printed as one line each
 (:func:`warnings_as_lines`); Rerun's and matplotlib's loggers are quietened to errors.
@@ -32,9 +38,13 @@ import warnings
 from collections.abc import Callable, Iterator
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a reader that went away
+GRACE = 1.0  # s: a stop request no poll point has seen by then interrupts what runs
 
-_STOP = [False]
+_STOP = [0]  # the number of the signal that asked to stop; 0: none
+_SEEN = [False]  # a poll point has seen the stop request
+_INTERRUPTIBLE = [0]  # depth of interruptible() blocks on the main thread
 _FINAL = [False]  # the command's outputs are final: a later signal does not change its status
 
 
@@ -45,7 +55,57 @@ class InputError(Exception):
 def _on_signal(signum, frame) -> None:
     if _STOP[0]:
         raise KeyboardInterrupt
-    _STOP[0] = True
+    _STOP[0] = signum
+    _arm_grace()
+
+
+def _arm_grace() -> None:
+    """Start the :data:`GRACE` timer (handlers run on the main thread, where it is set)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGALRM, _on_grace_over)
+        signal.setitimer(signal.ITIMER_REAL, GRACE)
+
+
+def _on_grace_over(signum, frame) -> None:
+    """No poll point saw the stop request within :data:`GRACE`: inside an
+    :func:`interruptible` block, interrupt what runs there."""
+    if _STOP[0] and not _SEEN[0] and _INTERRUPTIBLE[0]:
+        _SEEN[0] = True
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def interruptible() -> Iterator[None]:
+    """A block that may not reach a poll point for a long time (it runs user code: a
+    controller, a trajectory): a stop request that no poll point has seen within
+    :data:`GRACE` raises ``KeyboardInterrupt`` inside it. Outside such blocks the timer does
+    nothing (auv-mj's own code polls between its steps, and its final writes are never cut
+    short). Entering one with a stop request pending restarts the timer."""
+    main = threading.current_thread() is threading.main_thread()
+    if not main:
+        yield
+        return
+    _INTERRUPTIBLE[0] += 1
+    try:
+        if _STOP[0] and not _SEEN[0]:
+            _arm_grace()
+        yield
+    finally:
+        _INTERRUPTIBLE[0] -= 1
+
+
+def interrupted_status() -> int:
+    """The exit status of an interrupted command: 128 + the signal (130 for SIGINT, also when
+    no signal arrived, e.g. a KeyboardInterrupt; 143 for SIGTERM)."""
+    return EXIT_TERMINATED if _STOP[0] == signal.SIGTERM else EXIT_INTERRUPTED
+
+
+def request_stop(signum: int = signal.SIGINT) -> None:
+    """What a command's own signal handler calls (the sweep's): the stop request as a
+    signal makes it, without the second-signal interrupt."""
+    if not _STOP[0]:
+        _STOP[0] = signum
+        _arm_grace()
 
 
 _PROGRAM = [False]  # the handlers belong to the whole program (see program_signals)
@@ -56,7 +116,7 @@ def program_signals() -> None:
     of the process (:func:`signal_flag` then leaves them alone), so no moment is left where a
     signal meets Python's default handler."""
     _PROGRAM[0] = True
-    _STOP[0] = _FINAL[0] = False
+    _reset()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _on_signal)
 
@@ -69,18 +129,28 @@ def signal_flag() -> Iterator[None]:
     if _PROGRAM[0]:
         yield
         return
-    _STOP[0] = _FINAL[0] = False
+    _reset()
     old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    old[signal.SIGALRM] = signal.getsignal(signal.SIGALRM)
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
         for s, h in old.items():
             signal.signal(s, h)
 
 
+def _reset() -> None:
+    _STOP[0], _SEEN[0], _FINAL[0] = 0, False, False
+
+
 def stopped() -> bool:
-    """True once SIGINT or SIGTERM arrived."""
-    return _STOP[0]
+    """True once SIGINT or SIGTERM arrived: a poll point (it stops the :data:`GRACE` timer
+    from interrupting)."""
+    if _STOP[0]:
+        _SEEN[0] = True
+        return True
+    return False
 
 
 @contextlib.contextmanager
@@ -146,7 +216,7 @@ def guarded(body: Callable[[], int], prog: str) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         one_line(prog, "interrupted")
-        return EXIT_INTERRUPTED
+        return interrupted_status()
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
@@ -165,7 +235,9 @@ def guarded(body: Callable[[], int], prog: str) -> int:
         return EXIT_ERROR
     if stopped() and status == EXIT_OK and not _FINAL[0]:
         one_line(prog, "interrupted")
-        return EXIT_INTERRUPTED
+        return interrupted_status()
+    if status == EXIT_INTERRUPTED:
+        return interrupted_status()
     return status
 
 
@@ -177,6 +249,7 @@ def exit_program(status: int) -> None:
     # the command is over: a signal during the interpreter's teardown (up to a second, with
     # MuJoCo, Rerun and matplotlib loaded) changes nothing, so it must not kill the process
     # with another status than the one the outputs report
+    signal.setitimer(signal.ITIMER_REAL, 0)
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, signal.SIG_IGN)
     recording = sys.modules.get("auv_mj.viz.recording")

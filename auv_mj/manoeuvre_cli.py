@@ -47,7 +47,7 @@ from auv_mj.errors import (
 )
 from auv_mj.integrators import ENGINES
 from auv_mj.outputs import write_metrics
-from auv_mj.textio import partial_path, write_atomic
+from auv_mj.textio import create_exclusive, partial_path, write_atomic
 
 PROG = "auv-mj manoeuvre"
 
@@ -106,7 +106,8 @@ def _main(args) -> int:
         raise InputError(str(exc)) from None
     name = args.name
     out = args.out or Path("runs") / f"manoeuvre_{name}"
-    with outdir.owned(out, "manoeuvre", force=args.force) as own:
+    names = (f"{name}.csv", f"{name}.png", "metrics.json")
+    with outdir.owned(out, "manoeuvre", force=args.force, outputs=names) as own:
         if stopped():
             raise KeyboardInterrupt
         result = manoeuvres.run(name, params, engine=args.engine, stop=stopped)
@@ -296,7 +297,8 @@ def figure(result: manoeuvres.Result, path: Path) -> None:
         else f"stern planes fixed at {p.stern_deg:g} deg"
     )  # fmt: skip
     tmp = partial_path(path)
-    fig.savefig(tmp, dpi=110, format="png")
+    with create_exclusive(tmp, "wb") as f:
+        fig.savefig(f, dpi=110, format="png")
     plt.close(fig)
     os.replace(tmp, path)
 

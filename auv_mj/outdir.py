@@ -25,6 +25,7 @@ import contextlib
 import json
 import os
 import shutil
+import stat
 import sys
 import time
 from collections.abc import Iterator
@@ -66,22 +67,48 @@ def _alive(pid: int, start: str | None) -> bool:
 
 
 def _describe(owner: dict) -> str:
+    def short(value) -> str:
+        return " ".join(str(value).split())[:40]
+
     return (
-        f"pid {owner.get('pid')}, `auv-mj {owner.get('command', '?')}`, "
-        f"since {owner.get('time', '?')}"
+        f"pid {owner.get('pid')}, `auv-mj {short(owner.get('command', '?'))}`, "
+        f"since {short(owner.get('time', '?'))}"
     )
 
 
+MAX_LOCK_BYTES = 4096  # a lock auv-mj writes is about 100 bytes
+
+
 def _read_lock(path: Path) -> dict:
+    """The lock's owner (``{}`` if the lock is gone); an unreadable or malformed lock (not
+    JSON, not a table, a pid that is not a plausible one) reads as a dead owner, ``pid -1``;
+    a lock that is not a regular file (a folder, a link) is refused: auv-mj did not write it."""
     for _ in range(50):  # a lock being created right now may still be empty
         try:
-            text = path.read_text()
+            st = os.lstat(path)
+        except FileNotFoundError:
+            return {}
+        if not stat.S_ISREG(st.st_mode):
+            raise OutputError(
+                f"{path} is not a lock auv-mj wrote (a folder, a link or a device); remove "
+                "it or choose another folder"
+            )
+        try:
+            with path.open("rb") as f:
+                text = f.read(MAX_LOCK_BYTES + 1)
         except FileNotFoundError:
             return {}
         try:
-            return json.loads(text)
-        except json.JSONDecodeError:
+            owner = json.loads(text) if len(text) <= MAX_LOCK_BYTES else None
+        except ValueError:  # also an integer of more digits than Python converts
             time.sleep(0.01)
+            continue
+        if not isinstance(owner, dict):
+            return {"pid": -1}
+        pid = owner.get("pid")
+        if not (isinstance(pid, int) and 0 < pid < 2**31):
+            owner["pid"] = -1
+        return {k: owner.get(k) for k in ("pid", "start", "command", "time") if k in owner}
     return {"pid": -1}
 
 
@@ -214,6 +241,36 @@ def _remove_listed(folder: Path, files: list[str]) -> None:
             d.rmdir()
 
 
+def manifest_command(folder: Path) -> str | None:
+    """The command whose write the folder's manifest lists (``run``, ``compare``, ...), or
+    None when there is no readable manifest."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return None
+    command = data.get("command") if isinstance(data, dict) else None
+    return command if isinstance(command, str) else None
+
+
+def check_links(folder: Path, names, label: str = "--out") -> None:
+    """Refuse (:class:`OutputError`, before anything is written or deleted) when a path auv-mj
+    would write or delete in ``folder`` leads through a symbolic link: any component of
+    ``names`` (paths relative to the folder) or of their temporary names (``.partial``)."""
+    for rel in names:
+        for candidate in (rel, rel + PARTIAL):
+            path = folder
+            for part in Path(candidate).parts:
+                path = path / part
+                if path.is_symlink():
+                    raise OutputError(
+                        f"{label} {folder}: {path} is a symbolic link (to "
+                        f"{os.readlink(path)!r:.120}); auv-mj never writes or deletes through "
+                        "a link: remove it or choose another folder"
+                    )
+                if not path.exists():
+                    break
+
+
 def foreign(folder: Path, names: list[str] | tuple[str, ...]) -> list[str]:
     """The files of ``names`` in ``folder`` that the last auv-mj write did not list (a
     folder among them, figures/, is not foreign itself: its files are moved in one by one)."""
@@ -222,34 +279,73 @@ def foreign(folder: Path, names: list[str] | tuple[str, ...]) -> list[str]:
 
 
 @contextlib.contextmanager
-def owned(folder: Path, command: str, *, force: bool, resume: bool = False) -> Iterator[Owned]:
-    """Own ``folder`` for ``command`` (see the module docstring). Without ``resume`` a
-    folder that already holds anything needs ``force`` (``run``, ``compare``). With it (a
-    sweep, which resumes from its journal) the folder may hold a previous write, and a stale
-    lock is taken over with a warning naming it; the caller checks :func:`foreign` itself."""
+def owned(
+    folder: Path,
+    command: str,
+    *,
+    force: bool,
+    outputs: tuple[str, ...] | list[str] = (),
+    resume: bool = False,
+    kind: str | None = None,
+    label: str = "--out",
+) -> Iterator[Owned]:
+    """Own ``folder`` for ``command`` (see the module docstring).
+
+    ``outputs``: the paths (relative to the folder) the command writes; with their temporary
+    names, auv-mj's own files and what the manifest lists they are checked for links
+    (:func:`check_links`) before anything is written or deleted. ``kind``: the command whose
+    manifest the folder keeps (default ``command``; ``analyze`` writes into a ``run``'s).
+
+    Rerunning replaces: a folder whose manifest was written by the same ``kind`` of command
+    has the outputs it lists replaced (deleted, then written anew), and everything else in it
+    is kept, as with ``force``; only files of ``outputs``' names that no auv-mj write listed
+    are refused. A folder holding files of another kind of write, or with no manifest, needs
+    ``force``. With ``resume`` (a sweep, which resumes from its journal; ``analyze``) the
+    caller deletes what it replaces, a stale lock is taken over with a warning naming it, and
+    a folder another kind of write made still needs ``force``. ``label`` names the folder in
+    the messages (``--out``, or ``run folder`` for analyze)."""
     folder = Path(folder)
+    kind = kind or command
     if folder.exists() and not folder.is_dir():
-        raise OutputError(f"--out {folder}: exists and is not a folder")
+        raise OutputError(f"{label} {folder}: exists and is not a folder")
+    check_links(folder, OWN, label)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OutputError(f"--out {folder}: cannot create the folder: {exc}") from None
+        raise OutputError(f"{label} {folder}: cannot create the folder: {exc}") from None
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"--out {folder}: not writable")
+        raise OutputError(f"{label} {folder}: not writable")
     lock = _acquire(folder, command, force, resume)
     try:
         with contextlib.suppress(FileNotFoundError):  # a manifest whose write was cut short
             (folder / (MANIFEST + PARTIAL)).unlink()
         previous = read_manifest(folder)
+        check_links(folder, [*outputs, *previous], label)
+        wrote = manifest_command(folder)
         others = [p.name for p in folder.iterdir() if p.name not in OWN]
-        if others and not resume and not force:
+        if others and not force and wrote is not None and wrote != kind:
             raise OutputError(
-                f"output folder {folder} already holds files; pass --force to replace the "
-                "outputs a previous auv-mj write left there (other files are kept) or --out "
-                "to choose another folder"
+                f"output folder {folder} holds the outputs of `auv-mj {wrote}`, not of "
+                f"`auv-mj {kind}`; pass --force to write into it anyway (it replaces the "
+                "outputs listed in its manifest, other files are kept) or choose another "
+                "folder"
             )
-        state = Owned(folder, command, previous=previous)
-        if force:
+        rerun = wrote == kind and not resume
+        if others and not resume and not force and not rerun:
+            raise OutputError(
+                f"output folder {folder} already holds files that no auv-mj {kind} wrote "
+                "(it has no manifest); pass --force to write into it (other files are kept) "
+                "or --out to choose another folder"
+            )
+        unlisted = foreign(folder, outputs) if rerun and not force else []
+        if unlisted:
+            raise OutputError(
+                f"output folder {folder} holds {', '.join(unlisted)}, which the previous "
+                f"auv-mj {kind} did not write; move it away, pass --force to replace it, or "
+                "choose another --out"
+            )
+        state = Owned(folder, kind, previous=previous)
+        if force or rerun:
             _remove_listed(folder, previous)
         try:
             yield state

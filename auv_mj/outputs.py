@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from auv_mj.textio import write_atomic
+from auv_mj.textio import create_exclusive, write_atomic
 
 if TYPE_CHECKING:
     from auv_mj.simulation import RunResult
@@ -50,7 +50,7 @@ class CsvStream:
         self.path = path
         self.names = tuple(names)
         self._tmp = path.with_name(path.name + ".partial")
-        self._file = self._tmp.open("w", newline="\n")
+        self._file = create_exclusive(self._tmp, "w", newline="\n")
         self._file.write(",".join(self.names) + "\n")
 
     def __call__(self, block: Mapping[str, np.ndarray]) -> None:

@@ -16,9 +16,12 @@ import os
 import sys
 from pathlib import Path
 
-from auv_mj.errors import final_write, warnings_as_lines
+from auv_mj.errors import final_write, interruptible, warnings_as_lines
 from auv_mj.outdir import Owned
-from auv_mj.textio import partial_path
+from auv_mj.textio import fresh_dir, partial_path, reserve
+
+RUN_OUTPUTS = ("scenario.toml", "timeseries.csv", "figures", "metrics.json", "recording.rrd")
+"""What :func:`simulate_into` writes into a run folder (``recording.rrd`` when recording)."""
 
 
 def publish_dir(tmp: Path, final: Path) -> list[Path]:
@@ -97,9 +100,7 @@ def simulate_into(
     stop = stop or (lambda: False)
     note = own.add if own is not None else (lambda *paths: None)
     if own is not None:  # what a write killed at any moment may leave behind
-        own.plan(*(out / n for n in ("scenario.toml", "timeseries.csv", "figures", "metrics.json")))
-        if record:
-            own.plan(out / "recording.rrd")
+        own.plan(*(out / n for n in RUN_OUTPUTS if record or n != "recording.rrd"))
     outputs.write_atomic(out / "scenario.toml", scenario.to_toml())
     note(out / "scenario.toml")
     names = schema_for(scenario).names
@@ -114,7 +115,7 @@ def simulate_into(
         if record:
             from auv_mj.viz.recording import RunRecorder
 
-            recorder = RunRecorder(rrd_partial, info)
+            recorder = RunRecorder(reserve(rrd_partial), info)
             recorder.set_scenario(scenario.to_toml())
             sinks.append(recorder.log_block)
 
@@ -123,11 +124,17 @@ def simulate_into(
                 s(block)
 
         try:
-            result = run(
-                scenario, sink=sink, progress=progress_printer(scenario.t_end, quiet), stop=stop
-            )
+            with interruptible():  # user code runs in the loop: a signal ends it within a second
+                result = run(
+                    scenario, sink=sink, progress=progress_printer(scenario.t_end, quiet),
+                    stop=stop,
+                )  # fmt: skip
         except SimulationError as exc:  # keep what was simulated, status "error"
             result = exc.result
+        except KeyboardInterrupt:  # while the run was being set up (compiling, loading)
+            if not stop():
+                raise
+            result = interrupted_at_start(scenario)
         csv.close()
         note(out / "timeseries.csv")
         late = stop() and result.status == "ok"  # a signal after the simulation ended
@@ -140,7 +147,7 @@ def simulate_into(
         else:
             from auv_mj.viz.figures import run_figures
 
-            figures = out / "figures.partial"
+            figures = fresh_dir(out / "figures.partial")
             with warnings_as_lines():
                 run_figures(figure_series.series(), info, figures)
             note(*publish_dir(figures, out / "figures"))
@@ -170,6 +177,19 @@ def simulate_into(
         outputs.write_metrics(out / "metrics.json", values)
     note(out / "metrics.json")
     return values
+
+
+def interrupted_at_start(scenario):
+    """The result of a run interrupted before its first step (a signal while the run was set
+    up): no samples, status ``interrupted``."""
+    from auv_mj.outputs import MetricsAccumulator
+    from auv_mj.simulation import RunResult
+
+    return RunResult(
+        scenario=scenario, columns=None, steps=0, status="interrupted",
+        message="interrupted at t = 0.000 s, while the run was set up",
+        summary=MetricsAccumulator(scenario.controller_class.estimates),
+    )  # fmt: skip
 
 
 def _disk_full(folder: Path, margin: int = 64 * 1024) -> bool:

@@ -47,6 +47,7 @@ from auv_mj.plant import Plant
 from auv_mj.scenario import Scenario
 from auv_mj.signals import SIX_DOF_PANELS, SIX_DOF_SIGNALS, Schema, wrap_angle
 from auv_mj.trajectories import get_trajectory
+from auv_mj.usercode import describe
 
 SPEED_LIMIT = 50.0  # m/s or rad/s: beyond this the state has run away (REMUS cruises at 1.5)
 INPUT_LIMIT = 1e9  # N, N m: a larger command has run away. MuJoCo 4.0 deadlocks when it warns
@@ -378,9 +379,18 @@ def run(
                         k = n_steps
         except OutputError:
             raise
-        except Exception as exc:
+        except KeyboardInterrupt as exc:  # a signal's GRACE timer (auv_mj.errors), or user code
+            if stop is None:
+                raise
+            if not stop():
+                status = "error"
+                message = f"simulation failed at t = {t:.3f} s: {describe(exc, __file__)}"
+                flush()
+                raise SimulationError(message, result(k)) from exc
+            status, message = "interrupted", f"interrupted at t = {t:.3f} s"
+        except (Exception, SystemExit) as exc:  # SystemExit: user code must not end the program
             status = "error"
-            detail = str(exc) if isinstance(exc, CallbackError) else f"{type(exc).__name__}: {exc}"
+            detail = str(exc) if isinstance(exc, CallbackError) else describe(exc, __file__)
             message = f"simulation failed at t = {t:.3f} s: {detail}"
             flush()  # what was simulated up to the failure
             raise SimulationError(message, result(k)) from exc

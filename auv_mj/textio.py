@@ -1,7 +1,13 @@
 """Small text helpers shared by the writers and the validators, written once.
 
-- :func:`write_atomic`: a file appears under its final name only when complete (written to
-  ``<name>.partial``, flushed, fsynced, renamed), the one durability policy of every writer;
+- the one safe writer of every output: :func:`create_exclusive` opens a new file at a
+  temporary name, created there by this call (``O_CREAT | O_EXCL | O_NOFOLLOW``: never opened
+  through a link or a file someone else placed there); :func:`fresh_dir` makes a new
+  temporary folder the same way; :func:`write_atomic` writes through them, so a file appears
+  under its final name only when complete (written to ``<name>.partial``, flushed, fsynced,
+  renamed; a rename replaces a link at the final name, never follows it). The output
+  folder's names are checked for links before anything is written or deleted
+  (:func:`auv_mj.outdir.owned`);
 - :func:`toml_value`, :func:`dumps_toml`: the TOML writer for resolved tables (``tomllib``
   only reads);
 - :func:`suggest`: the "did you mean" hint of a validation error;
@@ -13,6 +19,8 @@ from __future__ import annotations
 import difflib
 import os
 import re
+import shutil
+import stat
 import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -31,12 +39,55 @@ def partial_path(path: Path) -> Path:
     return path.with_name(path.name + PARTIAL)
 
 
+_EXCLUSIVE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
+
+
+def _clear(path: Path) -> None:
+    """Remove a leftover at a temporary name: a file or a link is unlinked (a link itself,
+    never its target), a real folder removed whole (``shutil.rmtree`` follows no link)."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    if stat.S_ISDIR(st.st_mode):
+        shutil.rmtree(path)
+    else:
+        os.unlink(path)
+
+
+def create_exclusive(path: Path, mode: str = "w", **kwargs):
+    """A new file at ``path`` opened for writing (``open``'s ``mode`` and keywords), created
+    by this call: a leftover there is removed first (:func:`_clear`), then the file is
+    created with ``O_CREAT | O_EXCL | O_NOFOLLOW``, which fails rather than open anything
+    that appeared at the name meanwhile."""
+    _clear(path)
+    fd = os.open(path, _EXCLUSIVE, 0o644)
+    return os.fdopen(fd, mode, **kwargs)
+
+
+def reserve(path: Path) -> Path:
+    """Create ``path`` empty and exclusively (:func:`create_exclusive`) for a writer that
+    opens it by name itself (Rerun's file sink, which truncates and writes the file it is
+    given): returns ``path``."""
+    create_exclusive(path, "wb").close()
+    return path
+
+
+def fresh_dir(path: Path) -> Path:
+    """A new, empty temporary folder at ``path`` (a leftover removed first, :func:`_clear`;
+    ``mkdir`` never follows a link); returns ``path``."""
+    _clear(path)
+    os.mkdir(path, 0o755)
+    return path
+
+
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` (UTF-8, newlines as given) to ``path`` through ``<path>.partial``:
-    flushed and fsynced before the rename, so neither a crash nor a full disk leaves a
-    half-written file under the final name."""
+    """Write ``text`` (UTF-8, newlines as given) to ``path`` through ``<path>.partial``,
+    created exclusively (:func:`create_exclusive`), flushed and fsynced before the rename, so
+    neither a crash nor a full disk leaves a half-written file under the final name, and no
+    link at either name is ever written through."""
     tmp = partial_path(path)
-    with tmp.open("w", encoding="utf-8", newline="") as f:
+    with create_exclusive(tmp, "w", encoding="utf-8", newline="") as f:
         f.write(text)
         f.flush()
         os.fsync(f.fileno())

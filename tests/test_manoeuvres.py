@@ -294,8 +294,10 @@ def test_cli_writes_its_files(tmp_path, capsys):
     header = (out / "zigzag.csv").read_text().splitlines()[0]
     assert header.split(",") == list(man.COLUMNS)
     assert (out / "zigzag.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert main(argv) == 2  # the folder holds a previous run: --force to replace it
+    (out / "notes.txt").write_text("mine")
+    assert main(argv) == 0  # a rerun replaces the previous manoeuvre's outputs
     assert main([*argv, "--force"]) == 0
+    assert (out / "notes.txt").read_text() == "mine" and (out / "zigzag.png").is_file()
 
 
 @pytest.mark.parametrize(

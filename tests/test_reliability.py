@@ -410,23 +410,19 @@ def test_cli_run_of_a_mutated_case1_is_a_run_or_exit_2_never_a_traceback(table, 
 # ----------------------------------------------------------------------------- 2. outputs kept
 
 
-def test_force_replaces_a_previous_runs_outputs_but_keeps_other_files(tmp_path):
+@pytest.mark.parametrize("force", [False, True])
+def test_a_rerun_replaces_the_previous_runs_outputs_but_keeps_other_files(tmp_path, force):
     out = tmp_path / "run"
     assert run_cli(["run", "case1", "--out", str(out), "--quiet", "--set", "t_end=1.0"])[0] == 0
     assert (out / "recording.rrd").is_file()
     (out / "notes.txt").write_text("my notes")
     (out / "figures" / "my_sketch.svg").write_text("<svg/>")
     (out / "timeseries.csv.partial").write_text("t,x\n0.0,")  # a killed run's leftover
-    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
 
-    # without --force: refused, nothing touched
-    status, _, stderr = run_cli(["run", "case1", "--out", str(out), *QUIET])
-    assert status == 2 and "--force" in one_line(stderr)
-    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
-
-    # with --force and --no-record: no stale recording.rrd is left to contradict the new run
+    # a rerun with --no-record: no stale recording.rrd is left to contradict the new run;
+    # --force changes nothing for a folder the previous `auv-mj run` wrote
     status, _, _ = run_cli(
-        ["run", "case1", "--out", str(out), *QUIET, "--force", "--set", "t_end=0.5"]
+        ["run", "case1", "--out", str(out), *QUIET, "--set", "t_end=0.5", *(["--force"] * force)]
     )
     assert status == 0
     assert not (out / "recording.rrd").exists()
@@ -436,6 +432,19 @@ def test_force_replaces_a_previous_runs_outputs_but_keeps_other_files(tmp_path):
     assert (out / "figures" / "trajectory.png").is_file()
     assert metrics_of(out)["steps"] == round(0.5 / DT)
     assert "t_end = 0.5" in (out / "scenario.toml").read_text()
+
+
+def test_a_folder_no_run_wrote_needs_force_and_force_keeps_its_files(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("my notes")
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    status, _, stderr = run_cli(["run", "case1", "--out", str(out), *QUIET])
+    assert status == 2 and "--force" in one_line(stderr)
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    assert run_cli(["run", "case1", "--out", str(out), *QUIET, "--force"])[0] == 0
+    assert (out / "notes.txt").read_text() == "my notes"
+    assert (out / "metrics.json").is_file()
 
 
 @pytest.mark.parametrize("failing", ["csv", "recording"])

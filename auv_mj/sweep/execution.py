@@ -282,7 +282,7 @@ def sweep(
     if scheduler:
         _import_client()  # before anything is written
         _check_scheduler(scheduler)
-    with outdir.owned(out, "sweep", force=force, resume=True) as own:
+    with outdir.owned(out, "sweep", force=force, resume=True, outputs=OUTPUT_NAMES) as own:
         return _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force, pool)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from auv_mj.sweep.planning import nominal, override_text
 from auv_mj.sweep.spec import KNOWN_METRICS, OUTCOMES, Spec
-from auv_mj.textio import write_atomic
+from auv_mj.textio import fresh_dir, write_atomic
 
 
 def _fmt(v: float | None) -> str:
@@ -130,7 +130,7 @@ def write_report(rows: Sequence[Mapping], spec: Spec, out: Path, *, figures: boo
         from auv_mj.runner import publish_dir
         from auv_mj.viz.sweep_figures import sweep_figures
 
-        tmp = out / "figures.partial"
+        tmp = fresh_dir(out / "figures.partial")
         if tmp.exists():
             shutil.rmtree(tmp)
         sweep_figures(rows, layout, tmp)

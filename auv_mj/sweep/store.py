@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_mj.sweep.planning import override_text
-from auv_mj.textio import partial_path, write_atomic
+from auv_mj.textio import create_exclusive, partial_path, write_atomic
 
 JOURNAL = "journal.jsonl"
 RESULTS_CSV = "results.csv"
@@ -62,7 +62,9 @@ class Journal:
     """Append-only: one complete JSON line per finished run, flushed and fsynced."""
 
     def __init__(self, path: Path):
-        self._file = path.open("a", encoding="utf-8")
+        # appended to across resumes: opened by name, never through a link (O_NOFOLLOW)
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        self._file = os.fdopen(fd, "a", encoding="utf-8")
 
     def append(self, row: Mapping[str, Any]) -> None:
         self._file.write(json.dumps(row, allow_nan=False, separators=(",", ":")) + "\n")
@@ -110,7 +112,8 @@ def write_tables(rows: Sequence[Mapping], columns: Sequence[str], out: Path) -> 
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             arrays[c] = pa.array([None if v is None else str(v) for v in values])
     tmp = partial_path(out / RESULTS_PARQUET)
-    pq.write_table(pa.table(arrays), tmp)
+    with create_exclusive(tmp, "wb") as f:
+        pq.write_table(pa.table(arrays), f)
     os.replace(tmp, out / RESULTS_PARQUET)
     written.append(out / RESULTS_PARQUET)
     return written
