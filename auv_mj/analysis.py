@@ -59,7 +59,7 @@ import numpy as np
 
 from auv_mj.controllers.ct import CTParams, quasi_steady_input
 from auv_mj.controllers.transform import transform
-from auv_mj.errors import InputError
+from auv_mj.errors import InputError, interruptible, warnings_as_lines
 from auv_mj.textio import write_atomic
 from auv_mj.trajectories import get_trajectory
 
@@ -329,10 +329,13 @@ class FineDO:
         return np.concatenate(self._e1) if self._e1 else np.empty(0)
 
 
-def resimulate_do(scenario, logged: Mapping[str, np.ndarray] | None = None) -> FineDO:
+def resimulate_do(
+    scenario, logged: Mapping[str, np.ndarray] | None = None, stop=None
+) -> FineDO:
     """Run ``scenario`` again, logging every physics step (``simulation.log_interval`` set
     to the timestep; the physics is the same, logging changes nothing of it), into a
-    :class:`FineDO`; ``logged`` (the run's own samples) is compared on the way."""
+    :class:`FineDO`; ``logged`` (the run's own samples) is compared on the way. ``stop`` is
+    polled as by :func:`auv_mj.simulation.run`."""
     from auv_mj.scenario import resolve
     from auv_mj.simulation import SimulationError, run
 
@@ -340,7 +343,7 @@ def resimulate_do(scenario, logged: Mapping[str, np.ndarray] | None = None) -> F
     K1 = scenario.controller_params().K1
     sink = FineDO(logged, scenario.log_every, K1, scenario.timestep)
     try:
-        run(fine_scenario, sink=sink, keep_columns=False)
+        run(fine_scenario, sink=sink, keep_columns=False, stop=stop)
     except SimulationError:
         pass  # what was simulated up to the failure is in the sink, as in the run itself
     return sink
@@ -802,15 +805,35 @@ def analyze_folder(
     record: bool = False,
     resimulate: bool = True,
     own=None,
+    stop=None,
     **kwargs,
 ) -> dict[str, Any]:
     """Analyze the run in ``folder`` and write its outputs there (:func:`write_outputs`);
-    returns the report. ``resimulate``: estimate and check (17) at every physics step by
+    returns the report, whose ``analysis`` is ``complete``, or ``interrupted`` when
+    ``stop()`` turned true (a signal) before it was: then ``analysis.json`` says only that.
+    ``resimulate``: estimate and check (17) at every physics step by
     simulating the run's ``scenario.toml`` again (:func:`resimulate_do`; as long as the run
     itself), not only on the logged samples."""
     scenario, columns, values = load_run(folder)
-    fine = resimulate_do(scenario, columns) if resimulate else None
-    report, series = analyze(scenario, columns, fine=fine, **kwargs)
+    stop = stop or (lambda: False)
+    try:
+        # the resimulation and the bounds: a signal ends them at once; numpy's warnings (a
+        # run's CSV with NaN) as one line each
+        with interruptible(), warnings_as_lines():
+            fine = resimulate_do(scenario, columns, stop) if resimulate else None
+            if stop():
+                raise KeyboardInterrupt
+            report, series = analyze(scenario, columns, fine=fine, **kwargs)
+    except KeyboardInterrupt:
+        if not stop():
+            raise
+        report, series = {
+            "scenario": scenario.name,
+            "controller": scenario.controller_name,
+            "summary": ["interrupted before the analysis was complete: nothing was checked"],
+        }, {}
+        figures = record = False
+    report["analysis"] = "interrupted" if not series else "complete"
     report["status"] = values.get("status")
     report["run_folder"] = str(folder)
     write_outputs(folder, report, series, figures=figures, record=record, own=own)

@@ -46,6 +46,7 @@ from auv_mj.errors import (
     quieten_libraries,
     signal_flag,
     stopped,
+    warn,
     warnings_as_lines,
 )
 from auv_mj.runner import RUN_OUTPUTS, publish_dir, run_info, simulate_into
@@ -212,7 +213,7 @@ def cmd_run(args) -> int:
         if args.analyze and not stopped():
             from auv_mj.analysis import analyze_folder
 
-            report = analyze_folder(out, record=not args.no_record, own=own)
+            report = analyze_folder(out, record=not args.no_record, own=own, stop=stopped)
     print(_summary(values, out, scenario.controller_class.settling_metric))
     if report is not None:
         print("  analysis (analysis.json, analysis/):")
@@ -242,11 +243,14 @@ def cmd_analyze(args) -> int:
             record=args.record,
             resimulate=not args.no_resimulate,
             own=own,
+            stop=stopped,
         )
     print(f"{report['scenario']} ({report['controller'].upper()}), run status {report['status']}")
     print("\n".join(f"  {line}" for line in report["summary"]))
-    print(f"  outputs in {folder}/analysis.json" + ("" if args.no_figures else ", analysis/"))
-    return EXIT_OK
+    interrupted = report["analysis"] == "interrupted"
+    figures = "" if args.no_figures or interrupted else ", analysis/"
+    print(f"  outputs in {folder}/analysis.json" + figures)
+    return EXIT_INTERRUPTED if interrupted else EXIT_OK
 
 
 def _load_run(folder: Path):
@@ -393,8 +397,13 @@ def cmd_controllers(args) -> int:
     from auv_mj import controllers
 
     for kind in controllers.kinds():
-        cls = controllers.get(kind)
-        keys = ", ".join(f"{k}={v!r}" for k, v in cls.keys().items())
+        try:  # a broken plug-in is named; the others are still listed
+            cls = controllers.get(kind)
+            keys = ", ".join(f"{k}={v!r}" for k, v in cls.keys().items())
+        except (controllers.ControllerError, TypeError) as exc:
+            print(f"{kind:12s} (cannot be used: see the warning)")
+            warn("auv-mj", str(exc))
+            continue
         print(f"{kind:12s} {cls.description}\n{'':12s} keys: {keys}")
     return EXIT_OK
 

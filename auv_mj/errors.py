@@ -201,8 +201,13 @@ def warnings_as_lines(prog: str = "auv-mj") -> Iterator[None]:
         warnings.simplefilter("always")
         yield
     for w in caught:
-        with contextlib.suppress(OSError):
-            print(f"{prog}: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
+        warn(prog, str(w.message))
+
+
+def warn(prog: str, message: str) -> None:
+    """``prog: warning: message`` on stderr, on one line whatever the message holds."""
+    with contextlib.suppress(OSError):
+        print(f"{prog}: warning: {' '.join(str(message).split())}", file=sys.stderr)
 
 
 def guarded(body: Callable[[], int], prog: str) -> int:

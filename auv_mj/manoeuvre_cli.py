@@ -244,7 +244,7 @@ def figure(result: manoeuvres.Result, path: Path) -> None:
     ax_path.plot(s["y"][after], s["x"][after], color="C0", lw=1.5, label="manoeuvre")
     x0, y0 = s["x"][k0], s["y"][k0]
     ax_path.plot(y0, x0, "ko", ms=5, label="execute")
-    if result.name == "turning_circle":
+    if result.name == "turning_circle" and m:  # no metrics: interrupted before the execute
         _mark_turn(ax_path, s, m, k0)
     ax_path.set_xlabel("east y (m)")
     ax_path.set_ylabel("north x (m)")

@@ -601,7 +601,8 @@ def run(
             vehicle.advance(rpm, delta_r, delta_s, p.control_period)
     wall = time.perf_counter() - wall
     series = {c: table[:rows, i].copy() for i, c in enumerate(COLUMNS)}
-    metrics = m.metrics(series, p) if rows > 1 else {}
+    executed = rows > 1 and series["t"][-1] > 0  # metrics need samples after the execute
+    metrics = m.metrics(series, p) if executed else {}
     info = {
         "manoeuvre": name,
         "status": status,

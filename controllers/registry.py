@@ -141,7 +141,7 @@ def resolve(kind: str, base_dir: str | Path | None = None) -> tuple[str, type[Co
     if ep is not None:
         try:
             cls = ep.load()
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # a plug-in's sys.exit() must not end auv-mj
             raise ControllerError(
                 f"controller kind {kind!r}: entry point {ep.value!r} ({ENTRY_POINT_GROUP}) "
                 f"failed to load: {type(exc).__name__}: {exc}"
@@ -191,7 +191,7 @@ def _from_path(kind: str, base_dir: Path | None) -> tuple[str, type[Controller]]
         else:
             try:
                 module = importlib.import_module(module_part)
-            except Exception as exc:
+            except (Exception, SystemExit) as exc:  # a module's sys.exit() must not end auv-mj
                 where = f"next to the scenario ({base_dir}) or " if base_dir else ""
                 raise ControllerError(
                     f"'controller.kind' = {kind!r}: cannot import {module_part!r} (looked "
@@ -231,7 +231,7 @@ def _load_file(path: Path, kind: str):
     sys.modules[name] = module
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a module's sys.exit() at import must not end auv-mj
         del sys.modules[name]
         raise ControllerError(
             f"'controller.kind' = {kind!r}: importing {path} failed: {type(exc).__name__}: {exc}"

@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from auv_mj import outdir
-from auv_mj.errors import stopped
+from auv_mj.errors import GRACE, interrupted_status, request_stop, stopped
 from auv_mj.sweep import worker
 from auv_mj.sweep.planning import Run, plan
 from auv_mj.sweep.report import write_report
@@ -201,6 +201,7 @@ def _stop_flag() -> Iterator[list[int]]:
 
     def handler(signum, frame):
         flag[0] = 1
+        request_stop(signum)  # the exit status says which signal (130, 143)
 
     if threading.current_thread() is not threading.main_thread():
         yield flag
@@ -225,6 +226,7 @@ def _run_all(
     pending = list(reversed(todo))
     inflight: dict[cf.Future, Run] = {}
     lost: list[str] = []
+    stop_at = None  # when the stop request was first seen here
     while pending or inflight:
         while pending and len(inflight) < window and not flag[0]:
             run = pending.pop()
@@ -234,9 +236,17 @@ def _run_all(
             for fut in list(inflight):
                 if fut.cancel():
                     del inflight[fut]
+            stop_at = stop_at or time.perf_counter()
+            if inflight and time.perf_counter() - stop_at > GRACE:
+                # runs still going a GRACE after the stop request (a controller that sleeps or
+                # loops never returns): their worker processes are ended, the runs are not
+                # recorded, and a resumed sweep runs them again
+                for child in multiprocessing.active_children():
+                    child.terminate()
+                break
         if not inflight:
             break
-        done, _ = cf.wait(list(inflight), timeout=0.5, return_when=cf.FIRST_COMPLETED)
+        done, _ = cf.wait(list(inflight), timeout=0.2, return_when=cf.FIRST_COMPLETED)
         for fut in done:
             run = inflight.pop(fut)
             if fut.cancelled():
@@ -377,7 +387,7 @@ def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force,
             file=sys.stderr,
         )
     if interrupted:
-        return EXIT_INTERRUPTED
+        return interrupted_status()
     if lost or missing:
         return EXIT_INCOMPLETE
     return EXIT_OK

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from auv_mj import textio
+from auv_mj.errors import interruptible
 from auv_mj.scenario import resolve
 
 _RUN_LOCK = threading.Lock()  # Python-engine runs in one process go one at a time
@@ -111,7 +112,7 @@ def execute(task: Mapping[str, Any]) -> dict[str, Any]:
     try:
         scenario = resolve(task["scenario"])
         lock = _RUN_LOCK if simulation.loop_engine(scenario) != "native" else _NO_LOCK
-        with lock:
+        with lock, interruptible():  # inline (--workers 0), a signal ends user code at once
             result = simulation.run(scenario)
         row = flatten(outputs.metrics(result))
         row.update(_extras(result))
