@@ -187,7 +187,8 @@ def test_compare_probes_every_scenario_it_runs(tmp_path):
 
 def test_a_controller_keeping_its_declaration_runs_and_logs_its_signals(tmp_path):
     out = tmp_path / "out"
-    status, _, stderr = run_cli(["run", str(write_case(tmp_path, "Good")), "--out", str(out), *QUIET])
+    path = write_case(tmp_path, "Good")
+    status, _, stderr = run_cli(["run", str(path), "--out", str(out), *QUIET])
     assert status == 0, stderr
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[-2:] == ["a", "b"]
