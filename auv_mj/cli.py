@@ -233,8 +233,7 @@ def cmd_analyze(args) -> int:
     ) as own:  # fmt: skip
         old = [f for f in own.previous if f.split("/")[0] in OUTPUTS]
         own.files = [f for f in own.previous if f not in old]
-        for rel in old:  # a previous analysis' outputs: replaced, not left stale
-            (folder / rel).unlink(missing_ok=True)
+        outdir.remove_listed(folder, old)  # a previous analysis' outputs: replaced, not stale
         if stopped():
             raise KeyboardInterrupt
         report = analyze_folder(

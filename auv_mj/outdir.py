@@ -218,7 +218,7 @@ def _inside(folder: Path, rel: str) -> bool:
     return path != folder.resolve() and folder.resolve() in path.parents
 
 
-def _remove_listed(folder: Path, files: list[str]) -> None:
+def remove_listed(folder: Path, files: list[str]) -> None:
     """Delete exactly ``files`` and their ``.partial`` leftovers (a ``<name>.partial`` folder
     is auv-mj's own temporary one: removed whole), then the folders they leave empty;
     nothing else."""
@@ -346,7 +346,7 @@ def owned(
             )
         state = Owned(folder, kind, previous=previous)
         if force or rerun:
-            _remove_listed(folder, previous)
+            remove_listed(folder, previous)
         try:
             yield state
         finally:
