@@ -474,11 +474,11 @@ def _validate(t: dict) -> None:
             f"'t_end' / 'simulation.timestep' = {t['t_end'] / dt:.3g} steps; at most "
             f"{MAX_STEPS:.0e} are allowed (a longer run: raise the timestep or split it)"
         )
-    ratio = sim["log_interval"] / dt
-    if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
+    ratio = sim["log_interval"] / dt  # inf for a huge interval over a tiny step
+    if not (1 - 1e-9 <= ratio <= MAX_STEPS and abs(ratio - round(ratio)) < 1e-6):
         raise ScenarioError(
-            "'simulation.log_interval' must be a whole multiple (>= 1) of "
-            f"'simulation.timestep' ({dt} s), got {sim['log_interval']!r}"
+            "'simulation.log_interval' must be a whole multiple (>= 1, at most "
+            f"{MAX_STEPS:.0e}) of 'simulation.timestep' ({dt} s), got {sim['log_interval']!r}"
         )
     pose = t["initial"]["pose"]
     if not all(abs(q) < MAX_COORDINATE for q in pose):

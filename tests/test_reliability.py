@@ -43,7 +43,7 @@ import mujoco
 import numpy as np
 import pytest
 from helpers import builtin, verify
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from auv_mj import callbacks, outdir, outputs, simulation
@@ -338,6 +338,14 @@ random_tables = st.dictionaries(
 )
 
 
+def _case1_with(*changes) -> dict:
+    """CASE1 with ``(section, key), value`` pairs set."""
+    table = copy.deepcopy(CASE1)
+    for (section, key), value in zip(changes[::2], changes[1::2], strict=True):
+        table[section][key] = value
+    return table
+
+
 def _resolve_or_scenario_error(table: dict):
     try:
         scenario = resolve(table)
@@ -376,6 +384,11 @@ def test_any_text_as_a_scenario_file_is_a_scenario_or_a_scenario_error(text, tmp
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(table=mutated_case1(values=curated_values))
+# found by this test (exit 1: the compiled loop's "Int value is too large"), now refused
+@example(table=_case1_with(("simulation", "log_interval"), 1e300))
+@example(
+    table=_case1_with(("simulation", "log_interval"), 1e300, ("simulation", "timestep"), 1e-300)
+)
 def test_cli_run_of_a_mutated_case1_is_a_run_or_exit_2_never_a_traceback(table, tmp_path):
     # a short run: a valid end time is capped at 0.05 s (5 steps at the default timestep)
     end = table.get("t_end")
