@@ -33,6 +33,17 @@ from auv_mj.textio import create_exclusive, write_atomic
 if TYPE_CHECKING:
     from auv_mj.simulation import RunResult
 
+TIMING = ("wall_time", "realtime_factor")
+"""The metrics that say how long a run took, not what it computed: they differ between two
+runs of the same scenario; everything else in metrics.json is equal."""
+
+
+def without_timing(values: Mapping) -> dict:
+    """``values`` (metrics) without :data:`TIMING`: what a recording holds of them, so the
+    same scenario records the same contents."""
+    return {k: v for k, v in values.items() if k not in TIMING}
+
+
 METRICS_WINDOW = 100.0  # s: the "last 100 s" over which steady-state errors are averaged
 SETTLED_BELOW = 0.1  # m: eta_e2 settling threshold
 FIGURE_FULL_ROWS = 32_768  # rows kept whole for the figures (2.6 x Case 1 at 20 Hz, ~7 MB)

@@ -14,6 +14,7 @@ import dataclasses
 import errno
 import os
 import sys
+import uuid
 from pathlib import Path
 
 from auv_mj.errors import final_write, interruptible, warnings_as_lines
@@ -115,7 +116,9 @@ def simulate_into(
         if record:
             from auv_mj.viz.recording import RunRecorder
 
-            recorder = RunRecorder(reserve(rrd_partial), info)
+            recorder = RunRecorder(
+                reserve(rrd_partial), info, recording_id=recording_id(scenario.to_toml())
+            )
             recorder.set_scenario(scenario.to_toml())
             sinks.append(recorder.log_block)
 
@@ -160,7 +163,7 @@ def simulate_into(
                 )
         values = outputs.metrics(result)
         if recorder is not None:
-            recorder.finish(values, status=result.status)
+            recorder.finish(outputs.without_timing(values), status=result.status)
             os.replace(rrd_partial, rrd)
             note(rrd)
     except BaseException as exc:
@@ -177,6 +180,12 @@ def simulate_into(
         outputs.write_metrics(out / "metrics.json", values)
     note(out / "metrics.json")
     return values
+
+
+def recording_id(scenario_toml: str) -> str:
+    """The Rerun recording id of a run: a UUID (version 5) of its resolved scenario, so the
+    same scenario writes a recording with the same id."""
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, "auv-mj:" + scenario_toml))
 
 
 def interrupted_at_start(scenario):

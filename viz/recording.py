@@ -438,6 +438,7 @@ class RunRecorder:
         vehicle: str = "vehicle",
         color: object = None,
         recording: rr.RecordingStream | None = None,
+        recording_id: str | None = None,
     ) -> None:
         self._info = dict(info)
         scenario = self._info.pop("scenario", None)
@@ -466,7 +467,11 @@ class RunRecorder:
         if recording is None:
             self.path: Path | None = Path(path)
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._rec = rr.RecordingStream(APPLICATION_ID)
+            # the same recording id and no wall-clock start time for the same run (the
+            # recording is a function of the scenario; docs/performance.md, determinism)
+            self._rec = rr.RecordingStream(
+                APPLICATION_ID, recording_id=recording_id, send_properties=recording_id is None
+            )
             self._rec.save(self.path)  # the only sink: no viewer, no network
             self._rec.send_recording_name(self._label)
             self._prefix = ""

@@ -16,6 +16,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from auv_mj.outputs import TIMING
 from auv_mj.sweep.planning import override_text
 from auv_mj.textio import create_exclusive, partial_path, write_atomic
 
@@ -27,7 +28,7 @@ OUTPUT_NAMES = (
 )  # fmt: skip
 """What a sweep writes into its folder (``figures/`` holds its PNGs)."""
 
-TIMING_COLUMNS = ("wall_time", "realtime_factor", "engine_loop", "engine_hydrodynamics")
+TIMING_COLUMNS = (*TIMING, "engine_loop", "engine_hydrodynamics")
 """Columns that may differ between two executions of the same sweep: how long a run took and
 which engine ran it (the engines give the same numbers); everything else is equal."""
 
