@@ -1,7 +1,7 @@
 """The controller interface: what a controller declares once, and what the loop calls.
 
 A controller is a class deriving from :class:`Controller` (register it with
-:func:`auv_mj.controllers.registry.register`, or name it in a scenario by import path,
+``@auv_mj.register_controller``, or name it in a scenario by import path,
 ``controller.kind = "my_module:MyController"``). It declares, in one place:
 
 - ``kind``: its name in scenarios, metrics and labels;
