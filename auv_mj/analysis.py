@@ -115,7 +115,7 @@ def load_run(folder: Path) -> tuple[Any, dict[str, np.ndarray], dict]:
         if not (folder / name).is_file():
             raise InputError(f"analyze: {folder} is not a run folder (no {name})")
     try:
-        values = json.loads(inputs.read_text(folder / "metrics.json", "run folder"))
+        values = inputs.load_json(folder / "metrics.json", "run folder")
         if not isinstance(values, dict) or "status" not in values:
             raise ValueError("metrics.json is not a run's metrics")
         scenario = load(folder / "scenario.toml")

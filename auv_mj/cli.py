@@ -257,7 +257,7 @@ def _load_run(folder: Path):
     from auv_mj import inputs, outputs
 
     try:
-        values = json.loads(inputs.read_text(folder / "metrics.json", "run folder"))
+        values = inputs.load_json(folder / "metrics.json", "run folder")
         if not isinstance(values, dict) or "status" not in values:
             raise ValueError("metrics.json is not a run's metrics")
         scenario = _resolve(str(folder / "scenario.toml"), [])

@@ -12,6 +12,7 @@ Errors are :class:`InputFileError` (a ValueError): one line naming the file and 
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import stat
@@ -48,6 +49,8 @@ def check_file(path: str | Path, what: str = "", limit: int = MAX_TEXT_BYTES) ->
     :class:`InputFileError` saying what it is instead (errors start with the path)."""
     path = Path(path)
     what = f"{what} " if what else ""
+    if "\0" in str(path):
+        raise InputFileError(f"{what}{str(path)!r:.80}: a path cannot hold a NUL byte")
     try:
         info = os.stat(path)
     except FileNotFoundError:
@@ -84,9 +87,14 @@ def read_text(path: str | Path, what: str = "", limit: int = MAX_TEXT_BYTES) -> 
     except OSError as exc:
         raise InputFileError(f"{what}{path}: cannot read: {exc.strerror or exc}") from None
     with os.fdopen(fd, "rb") as f:
-        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode):
             raise InputFileError(f"{what}{path}: is not a regular file")
         data = f.read(limit + 1)
+    if data and info.st_size == 0:  # procfs and sysfs files report no size but have content
+        raise InputFileError(
+            f"{what}{path}: is a pseudo-file of the kernel (/proc, /sys), not a file on disk"
+        )
     if len(data) > limit:
         raise InputFileError(f"{what}{path}: more than the {limit} bytes allowed")
     try:
@@ -162,3 +170,15 @@ def parse_toml(text: str, what: str) -> dict[str, Any]:
 def load_toml(path: str | Path, what: str) -> dict[str, Any]:
     """A TOML input file, read and parsed within the bounds above."""
     return parse_toml(read_text(path, what), f"{what}{path}")
+
+
+def load_json(path: str | Path, what: str) -> Any:
+    """A JSON input file (a run folder's metrics.json), read and parsed within the bounds of
+    :func:`check_shape` (JSON's brackets and strings scan as TOML's do): a file nested
+    100,000 deep is an InputFileError, not a RecursionError."""
+    text = read_text(path, what)
+    check_shape(text, f"{what} {path}".strip())
+    try:
+        return json.loads(text)
+    except (RecursionError, ValueError) as exc:
+        raise InputFileError(f"{what} {path}: not JSON: {exc}".strip()) from None

@@ -55,6 +55,7 @@ import numpy as np
 
 from auv_mj.controllers.depth import DepthAutopilot, DepthParams
 from auv_mj.integrators import ENGINES, INTEGRATOR_NAMES
+from auv_mj.scenario import MAX_STEPS
 from auv_mj.signals import unwrap_to
 from auv_mj.textio import split_assignment, suggest
 
@@ -82,6 +83,11 @@ _PILOT = DepthParams()
 
 def _p(default: Any, help: str, unit: str = "") -> Any:
     return field(default=default, metadata={"help": help, "unit": unit})
+
+
+MAX_SAMPLES = 2_000_000
+"""Most samples a manoeuvre records (each a row of :data:`COLUMNS`, 144 bytes: 288 MB; the
+shipped manoeuvres record up to 3,000)."""
 
 
 @dataclass(frozen=True)
@@ -149,6 +155,18 @@ class ManoeuvreParams:
                 raise ManoeuvreError(
                     f"{name}.{key} must be one of {', '.join(allowed)}, got {getattr(self, key)!r}"
                 )
+        steps = (self.approach + self.duration) / self.timestep
+        if not steps <= MAX_STEPS:  # the same cap as a scenario's
+            raise ManoeuvreError(
+                f"{name}: (approach + duration) / timestep = {steps:.3g} physics steps; at most "
+                f"{MAX_STEPS:.0e} are allowed"
+            )
+        samples = (self.approach + self.duration) / self.control_period
+        if not samples <= MAX_SAMPLES:
+            raise ManoeuvreError(
+                f"{name}: (approach + duration) / control_period = {samples:.3g} recorded "
+                f"samples; at most {MAX_SAMPLES:.0e} are allowed (raise control_period)"
+            )
         ratio = self.control_period / self.timestep
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ManoeuvreError(
@@ -514,9 +532,12 @@ def keys(name: str) -> list[tuple[str, Any, str, str]]:
 def parse_assignment(text: str) -> tuple[str, Any]:
     """``"rudder_deg=25"`` -> ``("rudder_deg", 25)``: the value read as TOML (numbers,
     true/false, "strings"), a bare word as a string (as ``auv-mj run --set``)."""
-    parsed = split_assignment(text)
+    try:
+        parsed = split_assignment(text)
+    except ValueError as exc:  # too deep, too long, too many digits
+        raise ManoeuvreError(str(exc)) from None
     if parsed is None:
-        raise ManoeuvreError(f"--set takes KEY=VALUE (e.g. rudder_deg=25), got {text!r}")
+        raise ManoeuvreError(f"--set takes KEY=VALUE (e.g. rudder_deg=25), got {text!r:.80}")
     return parsed
 
 

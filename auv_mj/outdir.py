@@ -252,6 +252,28 @@ def manifest_command(folder: Path) -> str | None:
     return command if isinstance(command, str) else None
 
 
+NAME_MAX, PATH_MAX = 255, 4095  # bytes: Linux's limits of one name and of a whole path
+
+
+def _check_length(folder: Path, names, label: str) -> None:
+    """Refuse a folder whose path, or the path of one of its outputs (with the temporary
+    suffix), is longer than the file system allows (before the OS says ENAMETOOLONG)."""
+    longest = max([0, *(len(n) for n in names)]) + len(PARTIAL) + 1
+    parts = [os.fsencode(part) for part in folder.parts]
+    too_long = next((p for p in parts if len(p) > NAME_MAX), None)
+    if too_long is not None:
+        raise OutputError(
+            f"{label} {str(folder)[:60]}...: a name of {len(too_long)} bytes; at most "
+            f"{NAME_MAX} are allowed"
+        )
+    total = len(os.fsencode(os.path.abspath(folder))) + longest
+    if total > PATH_MAX:
+        raise OutputError(
+            f"{label} {str(folder)[:60]}...: its outputs' paths would be {total} bytes long; "
+            f"at most {PATH_MAX} are allowed"
+        )
+
+
 def check_links(folder: Path, names, label: str = "--out") -> None:
     """Refuse (:class:`OutputError`, before anything is written or deleted) when a path auv-mj
     would write or delete in ``folder`` leads through a symbolic link: any component of
@@ -306,6 +328,7 @@ def owned(
     the messages (``--out``, or ``run folder`` for analyze)."""
     folder = Path(folder)
     kind = kind or command
+    _check_length(folder, outputs, label)
     if folder.exists() and not folder.is_dir():
         raise OutputError(f"{label} {folder}: exists and is not a folder")
     check_links(folder, OWN, label)

@@ -138,6 +138,17 @@ def _short(value: Any, limit: int = 80) -> str:
     return text if len(text) <= limit else f"{text[: limit - 12]}... ({len(text)} chars)"
 
 
+def _check_text(dotted: str, value: str) -> None:
+    """A string value is valid UTF-8 text without NUL bytes (it may become a path, a module
+    name, a folder name: the OS refuses a NUL)."""
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:  # e.g. undecodable bytes of a --set argument
+        raise ScenarioError(f"'{dotted}' must be valid text, got {_short(value)}") from None
+    if "\0" in value:
+        raise ScenarioError(f"'{dotted}' must not hold a NUL byte, got {_short(value)}")
+
+
 def _check_type(dotted: str, default: Any, value: Any) -> Any:
     if isinstance(default, bool):
         if not isinstance(value, bool):
@@ -160,10 +171,7 @@ def _check_type(dotted: str, default: Any, value: Any) -> Any:
     if isinstance(default, str):
         if not isinstance(value, str):
             raise ScenarioError(f"'{dotted}' must be a string, got {_short(value)}")
-        try:
-            value.encode("utf-8")
-        except UnicodeEncodeError:  # e.g. undecodable bytes of a --set argument
-            raise ScenarioError(f"'{dotted}' must be valid text, got {_short(value)}") from None
+        _check_text(dotted, value)
         return value
     if isinstance(default, list):
         if not isinstance(value, list) or len(value) != len(default):
@@ -180,9 +188,12 @@ def _check_type(dotted: str, default: Any, value: Any) -> Any:
 def parse_assignment(text: str) -> tuple[str, Any]:
     """``"controller.mu=0.02"`` -> ``("controller.mu", 0.02)``: the value read as TOML
     (numbers, true/false, [lists], "strings"), a bare word as a string."""
-    parsed = split_assignment(text)
+    try:
+        parsed = split_assignment(text)
+    except ValueError as exc:  # too deep, too long, too many digits
+        raise ScenarioError(str(exc)) from None
     if parsed is None:
-        raise ScenarioError(f"--set takes KEY=VALUE (e.g. controller.mu=0.02), got {text!r}")
+        raise ScenarioError(f"--set takes KEY=VALUE (e.g. controller.mu=0.02), got {text!r:.80}")
     return parsed
 
 
@@ -371,6 +382,10 @@ def resolve(
     kind = _chosen(table, overrides, "controller", "kind", DEFAULT_KIND)
     model = _chosen(table, overrides, "vehicle", "model", DEFAULT_VEHICLE)
     current = _chosen(table, overrides, "current", "kind", DEFAULT_CURRENT)
+    for dotted, value in (("controller.kind", kind), ("vehicle.model", model),
+                          ("current.kind", current)):  # fmt: skip
+        if isinstance(value, str):  # before the registries see it (a NUL would blame another)
+            _check_text(dotted, value)
     try:
         merged = defaults_for(kind, base_dir, model, current)
     except controllers.ControllerError as exc:

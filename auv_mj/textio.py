@@ -26,6 +26,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from auv_mj.inputs import check_shape
+
 NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
 """A name usable as one folder under an output root (a scenario's, a sweep's): no path
 separator, not ``.``/``..``, not hidden, no option-like leading ``-``."""
@@ -97,11 +99,16 @@ def write_atomic(path: Path, text: str) -> None:
 def split_assignment(text: str) -> tuple[str, Any] | None:
     """``"controller.mu=0.02"`` -> ``("controller.mu", 0.02)``: the value read as TOML
     (numbers, true/false, [lists], "strings"), a bare word as a string; None if ``text`` is
-    not KEY=VALUE (the caller names what it expected)."""
+    not KEY=VALUE (the caller names what it expected). A value deeper, longer or with more
+    digits than a scenario file may hold (:func:`auv_mj.inputs.check_shape`) is a
+    ValueError."""
     key, sep, raw = text.partition("=")
     key = key.strip()
     if not sep or not key:
         return None
+    # the bounds of a scenario file hold for a value given on the command line too: a
+    # ValueError (inputs.InputFileError) naming the key
+    check_shape(f"v = {raw.strip()}", f"--set {key}")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:

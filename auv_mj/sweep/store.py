@@ -49,7 +49,7 @@ def read_journal(path: Path) -> dict[str, dict]:
             try:
                 row = json.loads(line)
                 rid = row["run_id"]
-            except (json.JSONDecodeError, KeyError, TypeError):
+            except (ValueError, RecursionError, KeyError, TypeError):
                 torn = True
                 continue
             good.append(line)
