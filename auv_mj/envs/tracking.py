@@ -201,9 +201,13 @@ def resolve_config(settings: Mapping[str, Any]) -> _Config:
 
     current = settings.get("current")
     if current is not None:
+        sequence = isinstance(current, Sequence | np.ndarray) and not isinstance(current, str)
+        if not (sequence and len(current) == 3 and all(_real(c) and math.isfinite(c)
+                                                       for c in current)):  # fmt: skip
+            raise ValueError(
+                f"current must be 3 finite numbers (u_c, v_c, r_c), got {current!r:.80}"
+            )
         current = tuple(float(c) for c in current)
-        if len(current) != 3 or not all(math.isfinite(c) for c in current):
-            raise ValueError(f"current must be 3 finite numbers (u_c, v_c, r_c), got {current!r}")
     noise_seed = settings.get("noise_seed")
     if not (
         noise_seed is None
@@ -239,6 +243,75 @@ def resolve_config(settings: Mapping[str, Any]) -> _Config:
     record = settings.get("record")
     return _Config(
         scenario, current, noise_seed, random_start, None if record is None else str(record)
+    )
+
+
+MAX_PIXELS = 8192
+"""Largest width or height of a rendered frame (MuJoCo's offscreen buffer grows to it)."""
+
+MAX_PREVIEW = 64
+"""Most preview times an observation holds."""
+
+MAX_PREVIEW_SAMPLES = 100_000
+"""Largest preview horizon in control periods (the reference samples kept ahead: 100,000 is
+8.3 min at Case 1's 5 ms; each sample is a few hundred bytes)."""
+
+
+def _real(value: Any) -> bool:
+    """A real number: Python's or numpy's, not a bool, a complex or a string."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
+
+
+def _preview_times(preview: Any) -> tuple[float, ...]:
+    """``preview`` as a tuple of at most :data:`MAX_PREVIEW` finite times >= 0 s."""
+    if isinstance(preview, str | bytes) or not isinstance(preview, Sequence | np.ndarray):
+        raise ValueError(f"preview must be a sequence of times (s), got {preview!r:.80}")
+    if len(preview) > MAX_PREVIEW:
+        raise ValueError(f"preview holds {len(preview)} times; at most {MAX_PREVIEW} are allowed")
+    if not all(_real(h) and math.isfinite(h) and h >= 0 for h in preview):
+        raise ValueError(f"preview times must be finite numbers >= 0 s, got {preview!r:.80}")
+    return tuple(float(h) for h in preview)
+
+
+def _check_horizon(sc: Scenario, action_repeat: int, preview: tuple[float, ...]) -> None:
+    """An env step at most an episode long, a preview at most :data:`MAX_PREVIEW_SAMPLES`
+    control periods ahead (both set what one step or one reset computes)."""
+    steps = round(sc.t_end / sc.timestep)
+    if action_repeat > steps:
+        raise ValueError(
+            f"action_repeat ({action_repeat}) must be at most the episode's {steps} physics "
+            f"steps (t_end / simulation.timestep)"
+        )
+    period = action_repeat * sc.timestep
+    if preview and max(preview) / period > MAX_PREVIEW_SAMPLES:
+        raise ValueError(
+            f"preview reaches {max(preview):g} s ahead, {max(preview) / period:.3g} control "
+            f"periods of {period:g} s; at most {MAX_PREVIEW_SAMPLES} are allowed"
+        )
+
+
+def _action(action: Any) -> tuple[float, float]:
+    """(a_u, a_r) of an action: 2 finite real numbers (a list, a tuple or an array of shape
+    (2,)); anything else is one ValueError saying what came."""
+    if isinstance(action, np.ndarray):
+        ok = action.shape == (2,) and action.dtype.kind in "fiu"
+        values = action.tolist() if ok else None
+    else:
+        ok = isinstance(action, list | tuple) and len(action) == 2 and all(map(_real, action))
+        values = action if ok else None
+    if values is not None:
+        a_u, a_r = float(values[0]), float(values[1])
+        if math.isfinite(a_u) and math.isfinite(a_r):
+            return a_u, a_r
+    shape = getattr(action, "shape", None)
+    what = f"an array of shape {shape} and dtype {action.dtype}" if shape is not None else (
+        f"{type(action).__name__} {action!r:.60}"
+    )  # fmt: skip
+    raise ValueError(
+        "action must be 2 finite numbers (tau_u, tau_r scaled to [-1, 1]; a list, a tuple or "
+        f"an array of shape (2,)), got {what}"
     )
 
 
@@ -306,12 +379,16 @@ class TrackingEnv(gym.Env):
         if isinstance(action_repeat, bool) or not (
             isinstance(action_repeat, int) and action_repeat >= 1
         ):
-            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
-        preview = tuple(float(h) for h in preview)
-        if not all(math.isfinite(h) and h >= 0 for h in preview):
-            raise ValueError(f"preview times must be finite and >= 0 s, got {preview!r}")
-        if not (math.isfinite(max_error) and max_error > 0):
-            raise ValueError(f"max_error must be > 0 m, got {max_error!r}")
+            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r:.80}")
+        preview = _preview_times(preview)
+        if not (_real(max_error) and math.isfinite(max_error) and max_error > 0):
+            raise ValueError(f"max_error must be > 0 m, got {max_error!r:.80}")
+        for name, pixels in (("width", width), ("height", height)):
+            if not (isinstance(pixels, int | np.integer) and not isinstance(pixels, bool)
+                    and 1 <= pixels <= MAX_PIXELS):  # fmt: skip
+                raise ValueError(
+                    f"{name} must be an integer from 1 to {MAX_PIXELS} pixels, got {pixels!r:.80}"
+                )
         self._settings: dict[str, Any] = {
             "scenario": scenario, "overrides": overrides, "trajectory": trajectory,
             "disturbance": disturbance, "vehicle": vehicle, "current": current,
@@ -319,6 +396,7 @@ class TrackingEnv(gym.Env):
             "record": record,
         }  # fmt: skip
         self._base = resolve_config(self._settings)
+        _check_horizon(self._base.scenario, action_repeat, preview)
         self.config = self._base
         """The configuration of the current (or next) episode."""
         self.render_mode = render_mode
@@ -373,13 +451,14 @@ class TrackingEnv(gym.Env):
             )
         return resolve_config({**self._settings, **options})
 
-    def _plant_for(self, sc: Scenario) -> Plant:
+    def _plant_for(self, sc: Scenario) -> tuple[Plant, tuple]:
+        """The plant an episode of ``sc`` runs on and its key: the env's own if it fits, else a
+        new one (not yet the env's: :meth:`reset` installs it once nothing can fail)."""
         engine = hydro_engine(sc)  # compiled hydrodynamics where the scenario asks and can
         key = (sc.vehicle_model.name, sc.vehicle, sc.timestep, sc.integrator, sc.input_limits)
         key += (engine,)
         if self.plant is None or key != self._plant_key:
-            self._close_renderer()  # a renderer is bound to its model
-            self.plant = Plant.load(
+            plant = Plant.load(
                 sc.vehicle,
                 vehicle=sc.vehicle_model,
                 timestep=sc.timestep,
@@ -387,26 +466,33 @@ class TrackingEnv(gym.Env):
                 input_limits=sc.input_limits,
                 engine=engine,
             )
-            if len(self.plant.actuators) != 2:
+            if len(plant.actuators) != 2:  # refused before anything of the env changes
                 raise ValueError(
                     f"the tracking env drives a vehicle with two inputs (tau_u, tau_r); "
-                    f"{sc.vehicle_model.name} has {len(self.plant.actuators)}"
+                    f"{sc.vehicle_model.name} has {len(plant.actuators)}"
                 )
-            self._plant_key = key
-        return self.plant
+            return plant, key
+        return self.plant, key
 
     # --- the Gymnasium API -----------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode; ``options`` (keys :data:`OPTION_KEYS`) configure this one only."""
-        super().reset(seed=seed)
-        self._release_callback()
-        self._end_recording("interrupted (reset)")
+        # everything that can refuse the options comes first: a refused reset leaves the env
+        # as it was (its episode, if one runs, goes on)
         try:
             config = self._episode_config(options)
         except ScenarioError as exc:
             raise ValueError(str(exc)) from None
+        _check_horizon(config.scenario, self.action_repeat, self.preview)
+        plant, key = self._plant_for(config.scenario)
+        super().reset(seed=seed)
+        self._release_callback()
+        self._end_recording("interrupted (reset)")
+        if plant is not self.plant:
+            self._close_renderer()  # a renderer is bound to its model
+            self.plant, self._plant_key = plant, key
         self.config = config
         sc = config.scenario
         rng = self.np_random
@@ -426,7 +512,6 @@ class TrackingEnv(gym.Env):
         pose, velocity = [float(p) for p in pose], [float(v) for v in velocity]
         self.initial = (tuple(pose), tuple(velocity))
 
-        plant = self._plant_for(sc)
         self.dt = sc.timestep
         self.n_steps = round(sc.t_end / self.dt)
         self.log_every = sc.log_every
@@ -477,9 +562,7 @@ class TrackingEnv(gym.Env):
             raise RuntimeError(
                 f"step() after the episode ended ({self.status}) or before reset(): call reset()"
             )
-        a_u, a_r = float(action[0]), float(action[1])
-        if not (math.isfinite(a_u) and math.isfinite(a_r)):
-            raise ValueError(f"action must be finite, got {action!r}")
+        a_u, a_r = _action(action)
         a_u = min(max(a_u, -1.0), 1.0)
         a_r = min(max(a_r, -1.0), 1.0)
         u_max, r_max = self.tau_max
