@@ -33,7 +33,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from auv_mj import outdir
+from auv_mj import outdir, vehicle_check
 from auv_mj.errors import (
     EXIT_DIVERGED,
     EXIT_ERROR,
@@ -196,6 +196,7 @@ def _report(values: dict, out: Path) -> None:
 def cmd_run(args) -> int:
     scenario = _resolve(args.scenario, args.overrides)
     check_contract(scenario)  # a controller that breaks its declaration: exit 2, nothing written
+    vehicle_check.check(scenario.vehicle_model)  # its MJCF against its type, before any output
     names = RUN_OUTPUTS
     if args.analyze:
         from auv_mj.analysis import OUTPUTS, check_ct
@@ -281,6 +282,7 @@ def cmd_compare(args) -> int:
         else:
             resolved.append(("run", _resolve(source, args.overrides)))
             check_contract(resolved[-1][1])
+            vehicle_check.check(resolved[-1][1].vehicle_model)
     names = [item[0].name if how == "load" else item.name for how, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
     runs, table = [], []

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj import manoeuvres, outdir
+from auv_mj import manoeuvres, outdir, vehicle_check, vehicles
 from auv_mj.errors import (
     EXIT_DIVERGED,
     EXIT_INPUT,
@@ -102,6 +102,7 @@ def _main(args) -> int:
     try:  # everything is validated before the output folder is touched
         params = manoeuvres.resolve(args.name, args.overrides)
         manoeuvres.check_limits(params, *manoeuvres.vehicle_limits(params.vehicle))
+        vehicle_check.check(vehicles.get(params.vehicle))  # its MJCF, before any output
     except manoeuvres.ManoeuvreError as exc:
         raise InputError(str(exc)) from None
     name = args.name

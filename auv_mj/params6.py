@@ -43,6 +43,13 @@ from functools import cached_property
 import numpy as np
 
 _POSITIVE = ("m", "Ixx", "Iyy", "Izz", "B", "g", "rho", "fin_max", "fin_rate", "fin_tau", "rpm_max")
+_DAMPING = (
+    "X_u", "Y_v", "Z_w", "K_p", "M_q", "N_r", "X_uu", "Y_vv", "Z_ww", "K_pp", "M_qq", "N_rr",
+)  # fmt: skip
+"""Coefficients that dissipate (each force opposes its own velocity): <= 0 (0: none)."""
+_DRIVING = ("rudder_lift", "stern_lift", "k_thrust")
+"""Fin lift per radian and propeller thrust per rpm^2 in Prestero's signs: >= 0 (0: none; a
+negative one reverses the fins or the propeller)."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +126,18 @@ class SixDofParams:
         for name in _POSITIVE:
             if getattr(self, name) <= 0:
                 raise ValueError(f"hydrodynamics.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in _DAMPING:
+            if getattr(self, name) > 0:
+                raise ValueError(
+                    f"hydrodynamics.{name} must be <= 0 (damping dissipates energy), got "
+                    f"{getattr(self, name)!r}"
+                )
+        for name in _DRIVING:
+            if getattr(self, name) < 0:
+                raise ValueError(
+                    f"hydrodynamics.{name} must be >= 0 (Prestero's sign: a positive fin angle "
+                    f"or rpm gives positive lift or thrust), got {getattr(self, name)!r}"
+                )
         for a, b in (("Y_rdot", "N_vdot"), ("Z_qdot", "M_wdot")):
             if getattr(self, a) != getattr(self, b):
                 raise ValueError(

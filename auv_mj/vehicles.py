@@ -176,7 +176,11 @@ def _file(folder: Path, value: str, where: Path, key: str) -> Path:
     return path
 
 
-def from_folder(folder: str | Path) -> Vehicle:
+MAX_NOMINAL_CHAIN = 8
+"""Longest chain of ``nominal`` folders (a 6-DOF vehicle names one planar one: 1)."""
+
+
+def from_folder(folder: str | Path, _chain: tuple[Path, ...] = ()) -> Vehicle:
     """Read and validate ``<folder>/vehicle.toml`` (or the file itself, if given).
 
     Raises ValueError naming the file and the key: a missing or unknown key, a value of the
@@ -219,8 +223,15 @@ def from_folder(folder: str | Path) -> Vehicle:
         nominal = (folder / table["nominal"]).resolve()
         if nominal == folder:
             raise ValueError(f"{path}: nominal must name another vehicle folder")
+        chain = (*_chain, folder)
+        if nominal in chain or len(chain) > MAX_NOMINAL_CHAIN:
+            raise ValueError(
+                f"{path}: nominal = {table['nominal']!r}: the nominal folders form a loop or a "
+                f"chain longer than {MAX_NOMINAL_CHAIN} ({' -> '.join(str(c) for c in chain)} "
+                f"-> {nominal}); a nominal folder must give its own [coefficients]"
+            )
         try:
-            other = from_folder(nominal)
+            other = from_folder(nominal, chain)
         except ValueError as exc:
             raise ValueError(f"{path}: nominal = {table['nominal']!r}: {exc}") from None
         params, sources = other.params, dict(other.sources)
@@ -250,6 +261,7 @@ def from_folder(folder: str | Path) -> Vehicle:
 # --- the registry -------------------------------------------------------------------------------
 
 _registry: dict[str, Vehicle] = {}
+_broken: dict[str, str] = {}  # folder name -> why its vehicle.toml was not registered
 _discovered = False
 
 
@@ -260,7 +272,11 @@ def _discover() -> None:
         return
     found: dict[str, Vehicle] = {}
     for toml in sorted(models_dir().glob(f"*/{FILENAME}")):
-        vehicle = from_folder(toml)
+        try:
+            vehicle = from_folder(toml)
+        except ValueError as exc:  # one broken folder: named when a vehicle is not found
+            _broken[toml.parent.name] = " ".join(str(exc).split())
+            continue
         if vehicle.name in found:
             raise ValueError(
                 f"{toml}: vehicle name '{vehicle.name}' is already taken by "
@@ -311,8 +327,12 @@ def get(name: str) -> Vehicle:
     if vehicle is None:
         known = names()
         hint = suggest(name, known) if isinstance(name, str) else ""
+        broken = _broken.get(name) if isinstance(name, str) else None
+        if broken is not None:
+            raise ValueError(f"vehicle folder {name!r} is not usable: {broken}")
+        skipped = f"; not usable: {', '.join(sorted(_broken))}" if _broken else ""
         raise ValueError(
-            f"unknown vehicle {name!r}{hint}; registered vehicles: {', '.join(known)} "
+            f"unknown vehicle {name!r}{hint}; registered vehicles: {', '.join(known)}{skipped} "
             "(add your own with auv_mj.vehicles.register(<model folder>))"
         )
     return vehicle
