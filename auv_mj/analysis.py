@@ -134,6 +134,14 @@ def load_run(folder: Path) -> tuple[Any, dict[str, np.ndarray], dict]:
         )
     if series["t"].size < 3:
         raise InputError(f"analyze: {folder} holds {series['t'].size} samples; at least 3 needed")
+    for name in NEEDED:  # the bounds of (17)-(35) are computed on finite samples only
+        bad = np.flatnonzero(~np.isfinite(series[name]))
+        if bad.size:
+            raise InputError(
+                f"analyze: {folder}/timeseries.csv: column {name} holds {bad.size} non-finite "
+                f"values (the first at data row {bad[0] + 1}); the bounds need finite samples "
+                "(a run whose own states ran away: analyze a shorter t_end)"
+            )
     return scenario, series, values
 
 

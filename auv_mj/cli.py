@@ -33,7 +33,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from auv_mj import outdir, vehicle_check
+from auv_mj import outdir
 from auv_mj.errors import (
     EXIT_DIVERGED,
     EXIT_ERROR,
@@ -193,10 +193,18 @@ def _report(values: dict, out: Path) -> None:
         )
 
 
+def _check_user_parts(scenario) -> None:
+    """What a scenario brings of its own, checked before any output (exit 2): its controller
+    against its declaration (a probe call), its vehicle folder's MJCF against its type."""
+    from auv_mj import vehicle_check  # deferred as the commands' other heavy imports (numpy)
+
+    check_contract(scenario)
+    vehicle_check.check(scenario.vehicle_model)
+
+
 def cmd_run(args) -> int:
     scenario = _resolve(args.scenario, args.overrides)
-    check_contract(scenario)  # a controller that breaks its declaration: exit 2, nothing written
-    vehicle_check.check(scenario.vehicle_model)  # its MJCF against its type, before any output
+    _check_user_parts(scenario)
     names = RUN_OUTPUTS
     if args.analyze:
         from auv_mj.analysis import OUTPUTS, check_ct
@@ -281,8 +289,7 @@ def cmd_compare(args) -> int:
             resolved.append(("load", _load_run(folder)))
         else:
             resolved.append(("run", _resolve(source, args.overrides)))
-            check_contract(resolved[-1][1])
-            vehicle_check.check(resolved[-1][1].vehicle_model)
+            _check_user_parts(resolved[-1][1])
     names = [item[0].name if how == "load" else item.name for how, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
     runs, table = [], []

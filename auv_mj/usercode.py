@@ -91,6 +91,7 @@ def check_contract(scenario) -> None:
     """Call ``scenario``'s controller once (see the module docstring); raise
     :class:`ContractError` naming the class, the method, what was declared and what came
     back if it breaks its declaration."""
+    # deferred: the CLI imports this module at start-up, the controller interface pulls numpy
     from auv_mj.controllers.base import LogContext
     from auv_mj.trajectories import get_trajectory
 

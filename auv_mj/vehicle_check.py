@@ -81,7 +81,7 @@ def _problem(
                 f"the MJCF has {list(actuators)}"
             )
         return None
-    from auv_mj.plant import planar_vehicle
+    from auv_mj.plant import planar_vehicle  # deferred with MuJoCo, which it imports
 
     if not planar_vehicle(mjcf, body):
         return (

@@ -110,3 +110,18 @@ def test_load_json_bounds_what_json_may_hold(tmp_path):
     assert inputs.load_json(path, "run folder") == {"a": [1, 2, {"b": 3}]}
     path.write_text('{"a": "[[[[[[[[[[ in a string is text"}')
     assert inputs.load_json(path, "run folder")["a"].startswith("[[[")
+
+
+def test_analyze_of_a_csv_with_nan_is_one_line_exit_2_not_warnings_and_ok(tmp_path, a_run):
+    bad = tmp_path / "bad"
+    shutil.copytree(a_run, bad)
+    lines = (bad / "timeseries.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[5].split(",")
+    row[header.index("psi")] = "nan"
+    lines[5] = ",".join(row)
+    (bad / "timeseries.csv").write_text("\n".join(lines) + "\n")
+    status, _, stderr = run_cli(["analyze", str(bad), "--no-resimulate"])
+    assert status == 2
+    assert "column psi holds 1 non-finite values (the first at data row 5)" in one_line(stderr)
+    assert not (bad / "analysis.json").exists()
