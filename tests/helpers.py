@@ -40,6 +40,30 @@ FREE_HULL = """
 tests' general (6-DOF) path, `.format(x=..., y=..., psi=...)`."""
 
 
+# ----------------------------------------------------------------------------- the CLI
+
+
+def run_cli(args: list[str]) -> tuple[int, str, str]:
+    """``auv-mj ARGS`` in this process: (exit status, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from auv_mj.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        status = main(args)
+    return status, out.getvalue(), err.getvalue()
+
+
+def one_line(text: str) -> str:
+    """The one non-empty line of ``text`` (a command's stderr), asserting there is one and no
+    traceback."""
+    lines = [line for line in text.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in text, text
+    return lines[0]
+
+
 # ----------------------------------------------------------------------------- scenarios
 
 

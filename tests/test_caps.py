@@ -4,31 +4,16 @@ the field, exit 2, nothing written. In this process (``auv_mj.cli.main``)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import shutil
 from pathlib import Path
 
 import pytest
+from helpers import one_line, run_cli
 
 from auv_mj import inputs
-from auv_mj.cli import main
 
 DIGITS = "1" + "0" * 5000
 DEEP = "[" * 2000
-
-
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(args)
-    return status, out.getvalue(), err.getvalue()
-
-
-def one_line(text: str) -> str:
-    lines = [line for line in text.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in text, text
-    return lines[0]
 
 
 CASES = [

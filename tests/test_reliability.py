@@ -22,10 +22,8 @@ script, not a timed test:  ``python tests/test_reliability.py soak``.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import datetime
-import io
 import json
 import math
 import os
@@ -42,12 +40,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from helpers import builtin, verify
+from helpers import builtin, run_cli, verify
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from auv_mj import callbacks, outdir, outputs, simulation
-from auv_mj.cli import main
 from auv_mj.scenario import DEFAULTS, ScenarioError, load_table, resolve
 
 QUIET = ["--quiet", "--no-record"]
@@ -60,14 +57,6 @@ def steps_to(t: float) -> int:
 
 
 CASE1_10X = 10 * 200.0 * math.pi  # s: ten times Case 1
-
-
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    """``auv-mj ARGS`` in this process: (exit status, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(args)
-    return status, out.getvalue(), err.getvalue()
 
 
 def one_line(text: str) -> str:
@@ -784,7 +773,8 @@ def _recorded_twice(tmp_path) -> list[Path]:
 
 
 def _contents(path: Path) -> list:
-    """Every chunk's entity, kind and columns, without Rerun's own row ids (TUIDs)."""
+    """Every chunk's entity, kind and columns, without Rerun's own row ids (TUIDs), as
+    sorted text."""
     from helpers import read_chunks
 
     _, chunks = read_chunks(path)
@@ -792,8 +782,8 @@ def _contents(path: Path) -> list:
     for chunk in chunks:
         batch = chunk.to_record_batch()
         columns = {n: batch.column(n).to_pylist() for n in batch.schema.names if "RowId" not in n}
-        out.append((chunk.entity_path, chunk.is_static, sorted(columns.items())))
-    return out
+        out.append(repr((chunk.entity_path, chunk.is_static, sorted(columns.items()))))
+    return sorted(out)  # Rerun's batcher flushes from a thread: chunks may come in any order
 
 
 def test_the_same_scenario_records_the_same_contents(tmp_path):
@@ -804,7 +794,7 @@ def test_the_same_scenario_records_the_same_contents(tmp_path):
     assert len(ids) == 1 and None not in ids
     first, second = (_contents(p) for p in paths)
     assert len(first) > 20 and first == second
-    text = repr(first)
+    text = "".join(first)
     assert "wall_time" not in text and "RecordingInfo:start_time" not in text
 
 
@@ -814,7 +804,7 @@ def test_rerun_rrd_compare_finds_two_recordings_of_the_same_scenario_equal(tmp_p
 
     paths = _recorded_twice(tmp_path)
     done = subprocess.run(
-        [*rerun_cli(), "rrd", "compare", *map(str, paths)],
+        [*rerun_cli(), "rrd", "compare", "--unordered", *map(str, paths)],
         capture_output=True, text=True, env=rerun_env(tmp_path / "home"), timeout=120,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]

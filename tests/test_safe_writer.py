@@ -10,17 +10,15 @@ needs ``--force``. In this process (``auv_mj.cli.main``), short runs.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import shutil
 from pathlib import Path
 
 import pytest
+from helpers import one_line, run_cli
 
 from auv_mj import outdir, textio
-from auv_mj.cli import main
 
 QUIET = ["--quiet", "--set", "t_end=1.0"]
 SPEC = '''name = "tiny"
@@ -31,19 +29,6 @@ t_end = 0.5
 key = "controller.mu"
 values = [0.01, 0.02]
 '''
-
-
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(args)
-    return status, out.getvalue(), err.getvalue()
-
-
-def one_line(text: str) -> str:
-    lines = [line for line in text.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in text, text
-    return lines[0]
 
 
 def snapshot(folder: Path) -> dict[str, tuple]:

@@ -7,8 +7,6 @@ handlers run on the main thread, where the controller sleeps), so the cases are 
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import signal
@@ -19,9 +17,9 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+from helpers import one_line, run_cli
 
 from auv_mj import controllers
-from auv_mj.cli import main
 from auv_mj.scenario import load
 from auv_mj.simulation import SimulationError, run
 
@@ -132,19 +130,6 @@ def write_case(tmp_path: Path, cls: str, exc: str = "SystemExit(0)", t_end: floa
     path = tmp_path / f"{cls}.toml"
     path.write_text(f'name = "{cls}"\nt_end = {t_end}\n[controller]\nkind = "ctl.py:{cls}"\n')
     return path
-
-
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(args)
-    return status, out.getvalue(), err.getvalue()
-
-
-def one_line(text: str) -> str:
-    lines = [line for line in text.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in text, text
-    return lines[0]
 
 
 QUIET = ["--quiet", "--no-record"]

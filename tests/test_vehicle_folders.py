@@ -6,29 +6,14 @@ the signs of the coefficients). In this process: the folders are registered thro
 
 from __future__ import annotations
 
-import contextlib
-import io
 import shutil
 from pathlib import Path
 
 import pytest
+from helpers import one_line, run_cli
 
 from auv_mj import vehicles
-from auv_mj.cli import main
 from auv_mj.paths import models_dir
-
-
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(args)
-    return status, out.getvalue(), err.getvalue()
-
-
-def one_line(text: str) -> str:
-    lines = [line for line in text.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in text, text
-    return lines[0]
 
 
 def _copy(tmp_path: Path, name: str) -> tuple[Path, Path]:
