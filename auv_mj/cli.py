@@ -12,12 +12,14 @@
 Exit status: 0 done; 1 the simulation or writing failed (one-line error; what was simulated
 is kept with status "error", files whose writing failed stay ``*.partial``); 2 bad input
 (nothing written, not even the folder); 3 the run diverged (what was simulated is kept,
-status "diverged"); 130 interrupted by SIGINT/SIGTERM (files finished, status "interrupted").
+status "diverged"); 130/143 interrupted by SIGINT/SIGTERM (files finished, status
+"interrupted").
 
-Outputs are written under temporary names (``*.partial``, ``figures.partial/``) and renamed
-when complete; ``metrics.json`` is written after the data and the recording. ``--force``
-first deletes the outputs a previous run left in the folder (only the names auv-mj writes),
-so everything in it comes from the new run; other files are left alone.
+Outputs are written under temporary names (``*.partial``, ``figures.partial/``), created
+exclusively, and renamed when complete; ``metrics.json`` is written after the data and the
+recording. A rerun of the same command into its folder first deletes the outputs the previous
+one listed in its manifest, so everything of its names comes from the new run; other files are
+left alone. ``--force`` does the same in a folder another command (or no auv-mj) wrote.
 
 Nothing here opens a network connection; ``replay`` starts the Rerun viewer only when asked
 and a display is present. Set ``AUV_MJ_DEBUG=1`` to get the traceback of an internal error.
@@ -72,8 +74,9 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument(
             "--force",
             action="store_true",
-            help="write into an existing folder, first deleting the outputs a previous run "
-            "left there (other files are kept)",
+            help="write into a folder another command (or no auv-mj) wrote, first deleting "
+            "the outputs its manifest lists (other files are kept); a rerun of the same command "
+            "replaces its own outputs without it",
         )
         sp.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
         sp.add_argument("--quiet", action="store_true", help="no progress output")

@@ -16,8 +16,8 @@ Every file is written under a temporary name and renamed when complete; the fold
 as by ``auv-mj run`` (:mod:`auv_mj.outdir`: one writer, ``--force`` replaces what a previous
 auv-mj write left there). Exit status: 0 done; 1 the simulation or writing failed; 2 bad
 input (an unknown manoeuvre, key or value: the message names the field and what it allows;
-nothing written); 3 the run diverged (what was simulated is kept, status "diverged"); 130
-interrupted (outputs of what was simulated, status "interrupted").
+nothing written); 3 the run diverged (what was simulated is kept, status "diverged"); 130 or
+143 interrupted by SIGINT or SIGTERM (outputs of what was simulated, status "interrupted").
 """
 
 from __future__ import annotations
@@ -72,8 +72,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--force",
         action="store_true",
-        help="write into an existing folder, first deleting the outputs a previous run left "
-        "there (other files are kept)",
+        help="write into a folder another command (or no auv-mj) wrote, first deleting the "
+        "outputs its manifest lists (other files are kept); a rerun replaces its own without it",
     )
     p.add_argument("--list", action="store_true", help="list the manoeuvres and their keys")
     return p

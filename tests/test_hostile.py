@@ -365,7 +365,7 @@ def test_a_file_over_the_cap_is_refused_unread(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_sigint_or_sigterm_at_random_moments_is_130_or_done_never_a_traceback(tmp_path):
+def test_sigint_or_sigterm_at_random_moments_is_130_143_or_done_never_a_traceback(tmp_path):
     rng = random.Random(13)
     seen = set()
     for i in range(14):
@@ -383,7 +383,8 @@ def test_sigint_or_sigterm_at_random_moments_is_130_or_done_never_a_traceback(tm
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
         code = proc.returncode
-        assert code in (0, 130), (delay, sig, code, err)
+        interrupted = 128 + int(sig)  # 130 for SIGINT, 143 for SIGTERM
+        assert code in (0, interrupted), (delay, sig, code, err)
         assert "Traceback" not in err, err
         if out.exists():
             assert not (out / outdir.LOCK).exists()
@@ -392,11 +393,11 @@ def test_sigint_or_sigterm_at_random_moments_is_130_or_done_never_a_traceback(tm
                 assert status == ("ok" if code == 0 else "interrupted"), (delay, status, code)
                 seen.add(status)
             else:  # stopped before the run began: no data under a final name
-                assert code == 130
+                assert code == interrupted
                 assert not (out / "timeseries.csv").exists()
                 seen.add("before")
         else:
-            assert code == 130
+            assert code == interrupted
             seen.add("before")
     assert "interrupted" in seen  # the delays reach into the run's life, not only around it
 

@@ -6,7 +6,7 @@ that removing it fails a test.
 2. outputs are never lost: --force replaces stale outputs only; a failure mid-run leaves
    ``*.partial`` files, never a half-written file under a final name;
 3. divergence: stops at once, keeps what was simulated, status "diverged", exit 3;
-4. interruption: SIGINT / SIGTERM finish every file, status "interrupted", exit 130, and the
+4. interruption: SIGINT / SIGTERM finish every file, status "interrupted", exit 130 / 143, and the
    recording verifies (``rerun rrd verify``, run with its config and data folders in a
    temporary folder, so it reads no user settings and records no usage data);
 5. callbacks: an exception inside the MuJoCo callback is one clear line naming the callback
@@ -646,7 +646,7 @@ def signalled_runs(tmp_path_factory):
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
 def test_a_signal_finishes_every_file_with_status_interrupted(signalled_runs, name, tmp_path):
     out, returncode, stdout, stderr = signalled_runs[name]
-    assert returncode == 130, stderr
+    assert returncode == 128 + int(SIGNALS[name]), stderr  # 130 for SIGINT, 143 for SIGTERM
     assert "interrupted" in stdout and "Traceback" not in stderr
     assert not list(out.glob("*.partial")) and not (out / "figures.partial").exists()
     m = metrics_of(out)

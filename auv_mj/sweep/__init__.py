@@ -14,7 +14,7 @@ documents the spec format, the columns and the shipped sweeps.
 
 Exit status: 0 every planned run has a row (whatever its status: ok, diverged or error);
 1 some runs are missing because a worker process or the cluster failed (rerun to resume);
-2 bad input (nothing ran); 130 interrupted by SIGINT/SIGTERM (finished rows kept).
+2 bad input (nothing ran); 130/143 interrupted by SIGINT/SIGTERM (finished rows kept).
 
 The modules, in the order a sweep uses them:
 
