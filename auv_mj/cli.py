@@ -246,9 +246,7 @@ def cmd_analyze(args) -> int:
         old = [f for f in own.previous if f.split("/")[0] in OUTPUTS]
         own.files = [f for f in own.previous if f not in old]
         outdir.remove_listed(folder, old)  # a previous analysis' outputs: replaced, not stale
-        if stopped():
-            raise KeyboardInterrupt
-        report = analyze_folder(
+        report = analyze_folder(  # a signal at any point: analysis.json says "interrupted"
             folder,
             figures=not args.no_figures,
             record=args.record,

@@ -4,9 +4,10 @@ it: who raised, and whether it keeps its declared contract.
 - :func:`origin` names the function of user code an exception came out of
   (``MyController.step``), from the traceback, so the one-line error can say it;
 - :func:`describe` is the one-line text of such an exception;
-- :func:`check_contract` calls a scenario's controller once before the run (``step`` on the
-  initial state and the trajectory's first sample, then ``log`` on what it returned) and
-  checks the types and shapes it declares: ``step`` returns ``(command, state, info)`` with
+- :func:`check_contract` calls a scenario's trajectory and controller once before the run
+  (the trajectory's ``sample`` at t = 0, which must be a ``Reference`` of 8 floats, ``step``
+  on the initial state and that sample, then ``log`` on what it returned) and checks the
+  types and shapes they declare: ``step`` returns ``(command, state, info)`` with
   ``command`` two real numbers (Python ``int``/``float``, or ``numpy.float64``, a ``float``),
   ``log`` as many real numbers as the class declares ``signals``. A controller that breaks it
   is refused with one line naming the class, the method, what was declared and what came
@@ -93,7 +94,7 @@ def check_contract(scenario) -> None:
     back if it breaks its declaration."""
     # deferred: the CLI imports this module at start-up, the controller interface pulls numpy
     from auv_mj.controllers.base import LogContext
-    from auv_mj.trajectories import get_trajectory
+    from auv_mj.trajectories import Reference, get_trajectory
 
     controller = scenario.controller()
     cls = type(controller).__qualname__
@@ -101,7 +102,13 @@ def check_contract(scenario) -> None:
     init = scenario.table["initial"]
     meas = (*map(float, init["pose"]), *map(float, init["velocity"]))
     trajectory = get_trajectory(scenario.table["trajectory"])
-    ref = _call(f"{type(trajectory).__qualname__}.sample", trajectory.sample, 0.0)
+    where = f"{type(trajectory).__qualname__}.sample"
+    ref = _call(where, trajectory.sample, 0.0)
+    if not (isinstance(ref, Reference) and _reals(tuple(ref), len(Reference._fields))):
+        raise ContractError(
+            f"{where} must return an auv_mj.trajectories.Reference of 8 floats (x, y and three "
+            f"derivatives of each); it returned {_kind(ref)}"
+        )
     state = _call(f"{cls}.initial_state", controller.initial_state, params)
     out = _call(f"{cls}.step", controller.step, meas, ref, state, params, scenario.timestep)
     if not (isinstance(out, tuple | list) and len(out) == 3):

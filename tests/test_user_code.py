@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from helpers import one_line, run_cli
 
-from auv_mj import controllers
+from auv_mj import controllers, trajectories
 from auv_mj.scenario import load
 from auv_mj.simulation import SimulationError, run
 
@@ -296,3 +296,68 @@ def test_a_sweep_of_a_sleeping_controller_is_ended_by_one_sigterm(tmp_path):
         timer.cancel()
     assert code == 143, stderr
     assert time.monotonic() - t0 < 40.0
+
+
+# ------------------------------------------------------- a trajectory of the user's, probed
+
+
+class _BadTrajectory(trajectories.Trajectory):
+    """sample() returns a plain 3-tuple instead of a Reference."""
+
+    def sample(self, t: float):
+        return (t, 0.0, 0.0)
+
+
+class _RaisingTrajectory(trajectories.Trajectory):
+    def sample(self, t: float):
+        raise SystemExit(4)
+
+
+@pytest.mark.parametrize(
+    ("trajectory", "words"),
+    [
+        (_BadTrajectory(), "_BadTrajectory.sample must return an auv_mj.trajectories.Reference"),
+        (_RaisingTrajectory(), "_RaisingTrajectory.sample raised SystemExit: 4"),
+    ],
+    ids=["wrong type", "SystemExit"],
+)
+def test_a_trajectory_that_breaks_its_contract_is_exit_2_naming_it(
+    tmp_path, monkeypatch, trajectory, words
+):
+    monkeypatch.setitem(trajectories.TRAJECTORIES, "hostile", trajectory)
+    out = tmp_path / "out"
+    status, _, stderr = run_cli(["run", "case1", "--set", "trajectory=hostile", "--out", str(out)])
+    assert status == 2 and words in one_line(stderr)
+    assert not out.exists()
+
+
+# ------------------------------------------- analyze and manoeuvre: a status file when stopped
+
+
+def test_an_interrupted_analyze_writes_analysis_json_saying_so_and_exits_130(
+    tmp_path, monkeypatch
+):
+    import auv_mj.cli as cli
+
+    out = tmp_path / "run"
+    args = ["run", "case1", "--quiet", "--no-record", "--set", "t_end=5", "--out", str(out)]
+    assert run_cli(args)[0] == 0
+    monkeypatch.setattr(cli, "stopped", lambda: True)  # as a signal during the resimulation
+    status, stdout, stderr = run_cli(["analyze", str(out)])
+    assert status == 130, stderr
+    report = json.loads((out / "analysis.json").read_text())
+    assert report["analysis"] == "interrupted" and report["status"] == "ok"
+    assert not (out / "analysis").exists() and "interrupted" in stdout
+
+
+def test_an_interrupted_manoeuvre_writes_its_files_with_status_interrupted(tmp_path, monkeypatch):
+    import auv_mj.manoeuvre_cli as manoeuvre_cli
+
+    polls = iter(range(10**6))
+    monkeypatch.setattr(manoeuvre_cli, "stopped", lambda: next(polls) > 100)  # in the approach
+    out = tmp_path / "m"
+    status, _, stderr = run_cli(["manoeuvre", "turning_circle", "--out", str(out)])
+    assert status == 130, stderr
+    values = json.loads((out / "metrics.json").read_text())
+    assert values["status"] == "interrupted" and values["metrics"] == {}
+    assert (out / "turning_circle.png").is_file() and (out / "turning_circle.csv").is_file()
