@@ -321,11 +321,11 @@ def owned(
     Rerunning replaces: a folder whose manifest was written by the same ``kind`` of command
     has the outputs it lists replaced (deleted, then written anew), and everything else in it
     is kept, as with ``force``; only files of ``outputs``' names that no auv-mj write listed
-    are refused. A folder holding files of another kind of write, or with no manifest, needs
-    ``force``. With ``resume`` (a sweep, which resumes from its journal; ``analyze``) the
-    caller deletes what it replaces, a stale lock is taken over with a warning naming it, and
-    a folder another kind of write made still needs ``force``. ``label`` names the folder in
-    the messages (``--out``, or ``run folder`` for analyze)."""
+    are refused (with ``resume`` too). A folder holding files of another kind of write, or
+    with no manifest, needs ``force``. With ``resume`` (a sweep, which resumes from its
+    journal; ``analyze``) the caller deletes what it replaces, a stale lock is taken over
+    with a warning naming it, and a folder another kind of write made still needs ``force``.
+    ``label`` names the folder in the messages (``--out``, or ``run folder`` for analyze)."""
     folder = Path(folder)
     kind = kind or command
     _check_length(folder, outputs, label)
@@ -360,12 +360,13 @@ def owned(
                 "(it has no manifest); pass --force to write into it (other files are kept) "
                 "or --out to choose another folder"
             )
-        unlisted = foreign(folder, outputs) if rerun and not force else []
+        unlisted = foreign(folder, outputs) if (rerun or resume) and not force else []
         if unlisted:
+            how = "pass --force to replace them, " if label == "--out" else ""
             raise OutputError(
-                f"output folder {folder} holds {', '.join(unlisted)}, which the previous "
-                f"auv-mj {kind} did not write; move it away, pass --force to replace it, or "
-                "choose another --out"
+                f"output folder {folder} holds {', '.join(unlisted)}, of the names auv-mj "
+                f"{command} writes, which no auv-mj write listed; move them away, {how}or "
+                "choose another folder"
             )
         state = Owned(folder, kind, previous=previous)
         if force or rerun:

@@ -245,3 +245,18 @@ def test_a_read_only_run_folder_names_the_run_folder_not_out(tmp_path, made):
     finally:
         out.chmod(0o755)
     assert status == 2 and "run folder" in one_line(stderr) and "--out" not in stderr
+
+
+@pytest.mark.parametrize("kind", ["run", "analyze", "sweep", "manoeuvre"])
+def test_a_users_file_of_an_output_name_is_never_overwritten_without_force(tmp_path, made, kind):
+    out = tmp_path / "out"
+    shutil.copytree(made["run" if kind == "analyze" else kind], out, symlinks=True)
+    name = {"run": "recording.rrd", "analyze": "analysis.rrd", "sweep": "results.parquet",
+            "manoeuvre": "zigzag.csv"}[kind]  # fmt: skip
+    listed = json.loads((out / outdir.MANIFEST).read_text())
+    listed["files"] = [f for f in listed["files"] if f != name]  # the user's, not auv-mj's
+    (out / outdir.MANIFEST).write_text(json.dumps(listed))
+    (out / name).write_text("mine")
+    status, _, stderr = run_cli(command(kind, made, out, force=False))
+    assert status == 2 and name in one_line(stderr) and "no auv-mj write listed" in stderr
+    assert (out / name).read_text() == "mine"
