@@ -34,9 +34,14 @@ class ContractError(InputError):
 
 
 def origin(exc: BaseException, caller: str) -> str | None:
-    """The qualified name (``MyController.step``) of the function the traceback of ``exc``
-    entered from the last frame whose file is ``caller`` (the loop's module file): the user
-    code the loop called when it raised; None if it raised in ``caller`` itself."""
+    """The qualified name (``MyController.step``) of the method the traceback of ``exc``
+    entered from the last frame whose file is ``caller`` (the loop's module file), when it is
+    a method of a controller or a trajectory (the components a user brings); None if the
+    exception came from the loop itself or from the plant (whose messages say what failed)."""
+    # deferred: the CLI imports this module at start-up, the component classes pull numpy
+    from auv_mj.controllers.base import Controller
+    from auv_mj.trajectories import Trajectory
+
     tb: TracebackType | None = exc.__traceback__
     callee = None
     while tb is not None:
@@ -44,6 +49,9 @@ def origin(exc: BaseException, caller: str) -> str | None:
             callee = tb.tb_next
         tb = tb.tb_next
     if callee is None:
+        return None
+    owner = callee.tb_frame.f_locals.get("self")
+    if not isinstance(owner, Controller | Trajectory):
         return None
     return callee.tb_frame.f_code.co_qualname
 
