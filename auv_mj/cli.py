@@ -18,12 +18,14 @@ The flags shared by several subcommands have one name and one meaning
 Exit status: 0 done; 1 the simulation or writing failed (one-line error; what was simulated
 is kept with status "error", files whose writing failed stay ``*.partial``); 2 bad input
 (nothing written, not even the folder); 3 the run diverged (what was simulated is kept,
-status "diverged"); 130 interrupted by SIGINT/SIGTERM (files finished, status "interrupted").
+status "diverged"); 130/143 interrupted by SIGINT/SIGTERM (files finished, status
+"interrupted").
 
-Outputs are written under temporary names (``*.partial``, ``figures.partial/``) and renamed
-when complete; ``metrics.json`` is written after the data and the recording. ``--force``
-first deletes the outputs a previous run left in the folder (only the names auv-mj writes),
-so everything in it comes from the new run; other files are left alone.
+Outputs are written under temporary names (``*.partial``, ``figures.partial/``), created
+exclusively, and renamed when complete; ``metrics.json`` is written after the data and the
+recording. A rerun of the same command into its folder first deletes the outputs the previous
+one listed in its manifest, so everything of its names comes from the new run; other files are
+left alone. ``--force`` does the same in a folder another command (or no auv-mj) wrote.
 
 Nothing here opens a network connection; ``replay`` starts the Rerun viewer only when asked
 and a display is present. Set ``AUV_MJ_DEBUG=1`` to get the traceback of an internal error.
@@ -59,10 +61,12 @@ from auv_mj.errors import (
     quieten_libraries,
     signal_flag,
     stopped,
+    warn,
     warnings_as_lines,
 )
-from auv_mj.runner import publish_dir, run_info, simulate_into
-from auv_mj.textio import partial_path
+from auv_mj.runner import RUN_OUTPUTS, publish_dir, run_info, simulate_into
+from auv_mj.textio import fresh_dir, partial_path, reserve
+from auv_mj.usercode import check_contract
 
 
 def _version() -> str:
@@ -250,15 +254,27 @@ def _report(values: dict, out: Path) -> None:
         )
 
 
+def _check_user_parts(scenario) -> None:
+    """What a scenario brings of its own, checked before any output (exit 2): its controller
+    against its declaration (a probe call), its vehicle folder's MJCF against its type."""
+    from auv_mj import vehicle_check  # deferred as the commands' other heavy imports (numpy)
+
+    check_contract(scenario)
+    vehicle_check.check(scenario.vehicle_model)
+
+
 def cmd_run(args) -> int:
     scenario = _resolve(args.scenario, engine_override(args.engine, args.overrides))
+    _check_user_parts(scenario)
+    names = RUN_OUTPUTS
     if args.analyze:
-        from auv_mj.analysis import check_ct
+        from auv_mj.analysis import OUTPUTS, check_ct
 
         check_ct(scenario, f"run --analyze: scenario {scenario.name}")
+        names += OUTPUTS
     out = args.out or Path("runs") / scenario.name
     report = None
-    with outdir.owned(out, "run", force=args.force) as own:
+    with outdir.owned(out, "run", force=args.force, outputs=names) as own:
         if stopped():
             raise KeyboardInterrupt
         values = simulate_into(
@@ -267,7 +283,7 @@ def cmd_run(args) -> int:
         if args.analyze and not stopped():
             from auv_mj.analysis import analyze_folder
 
-            report = analyze_folder(out, record=not args.no_record, own=own)
+            report = analyze_folder(out, record=not args.no_record, own=own, stop=stopped)
     print(_summary(values, out, scenario.controller_class.settling_metric))
     if report is not None:
         print("  analysis (analysis.json, analysis/):")
@@ -281,24 +297,27 @@ def cmd_analyze(args) -> int:
 
     folder = args.run_dir
     load_run(folder)  # bad input is refused before the folder is touched
-    with outdir.owned(folder, "run", force=False, resume=True) as own:
+    with outdir.owned(
+        folder, "analyze", force=False, resume=True, outputs=OUTPUTS, kind="run",
+        label="run folder",
+    ) as own:  # fmt: skip
         old = [f for f in own.previous if f.split("/")[0] in OUTPUTS]
         own.files = [f for f in own.previous if f not in old]
-        for rel in old:  # a previous analysis' outputs: replaced, not left stale
-            (folder / rel).unlink(missing_ok=True)
-        if stopped():
-            raise KeyboardInterrupt
-        report = analyze_folder(
+        outdir.remove_listed(folder, old)  # a previous analysis' outputs: replaced, not stale
+        report = analyze_folder(  # a signal at any point: analysis.json says "interrupted"
             folder,
             figures=not args.no_figures,
             record=args.record,
             resimulate=not args.no_resimulate,
             own=own,
+            stop=stopped,
         )
     print(f"{report['scenario']} ({report['controller'].upper()}), run status {report['status']}")
     print("\n".join(f"  {line}" for line in report["summary"]))
-    print(f"  outputs in {folder}/analysis.json" + ("" if args.no_figures else ", analysis/"))
-    return EXIT_OK
+    interrupted = report["analysis"] == "interrupted"
+    figures = "" if args.no_figures or interrupted else ", analysis/"
+    print(f"  outputs in {folder}/analysis.json" + figures)
+    return EXIT_INTERRUPTED if interrupted else EXIT_OK
 
 
 def _load_run(folder: Path):
@@ -306,7 +325,7 @@ def _load_run(folder: Path):
     from auv_mj import inputs, outputs
 
     try:
-        values = json.loads(inputs.read_text(folder / "metrics.json", "run folder"))
+        values = inputs.load_json(folder / "metrics.json", "run folder")
         if not isinstance(values, dict) or "status" not in values:
             raise ValueError("metrics.json is not a run's metrics")
         scenario = _resolve(str(folder / "scenario.toml"), [])
@@ -330,11 +349,15 @@ def cmd_compare(args) -> int:
             resolved.append(("load", _load_run(folder)))
         else:
             resolved.append(("run", _resolve(source, overrides)))
+            _check_user_parts(resolved[-1][1])
     names = [item[0].name if how == "load" else item.name for how, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
     runs, table = [], []
     status = EXIT_OK
-    with outdir.owned(out, "compare", force=args.force) as own:
+    subfolders = [f"{name}/{n}" for (how, _), name in zip(resolved, names, strict=True)
+                  if how == "run" for n in RUN_OUTPUTS]  # fmt: skip
+    written = (".compare", "comparison.md", "recording.rrd", *subfolders)
+    with outdir.owned(out, "compare", force=args.force, outputs=written) as own:
         for how, item in resolved:
             if stopped():
                 break  # interrupted: compare what has run, start nothing new
@@ -353,7 +376,7 @@ def cmd_compare(args) -> int:
             status = max(status, _exit_status(values))
         from auv_mj.viz.figures import compare_figures
 
-        figures = out / ".compare.partial"
+        figures = fresh_dir(out / ".compare.partial")
         own.plan(out / ".compare", out / "comparison.md", out / "recording.rrd")
         with warnings_as_lines():
             compare_figures(runs, figures)
@@ -366,7 +389,7 @@ def cmd_compare(args) -> int:
 
             rrd = out / "recording.rrd"
             partial = partial_path(rrd)
-            write_comparison(partial, runs, table)
+            write_comparison(reserve(partial), runs, table)
             os.replace(partial, rrd)
             own.add(rrd)
     print(text)
@@ -456,9 +479,15 @@ def cmd_controllers(args) -> int:
 
     blocks = []
     for kind in controllers.kinds():
-        rows = controller_rows(kind)  # the table of docs/scenarios.md
+        try:  # a broken plug-in is named; the others are still listed
+            cls = controllers.get(kind)
+            rows = controller_rows(kind)  # the table of docs/scenarios.md
+        except (controllers.ControllerError, TypeError) as exc:
+            blocks.append(f"{kind}: cannot be used (see the warning)")
+            warn("auv-mj", str(exc))
+            continue
         table = columns([CONTROLLER_HEADER, *rows[1:]]).splitlines()
-        head = f"{kind}: {controllers.get(kind).description}"
+        head = f"{kind}: {cls.description}"
         blocks.append("\n".join([head, *("  " + line for line in table)]))
     print("\n\n".join(blocks))
     return EXIT_OK

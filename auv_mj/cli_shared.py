@@ -43,8 +43,9 @@ class Parser(argparse.ArgumentParser):
 
 
 FORCE_HELP = (
-    "write into an existing folder, first deleting the outputs a previous run left there "
-    "(other files are kept)"
+    "write into a folder another command (or no auv-mj) wrote, first deleting the outputs its "
+    "manifest lists (other files are kept); a rerun of the same command replaces its own "
+    "outputs without it"
 )
 
 

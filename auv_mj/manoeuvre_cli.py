@@ -19,8 +19,8 @@ Every file is written under a temporary name and renamed when complete; the fold
 as by ``auv-mj run`` (:mod:`auv_mj.outdir`: one writer, ``--force`` replaces what a previous
 auv-mj write left there). Exit status: 0 done; 1 the simulation or writing failed; 2 bad
 input (an unknown manoeuvre, key or value: the message names the field and what it allows;
-nothing written); 3 the run diverged (what was simulated is kept, status "diverged"); 130
-interrupted (outputs of what was simulated, status "interrupted").
+nothing written); 3 the run diverged (what was simulated is kept, status "diverged"); 130 or
+143 interrupted by SIGINT or SIGTERM (outputs of what was simulated, status "interrupted").
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj import manoeuvres, outdir
+from auv_mj import manoeuvres, outdir, vehicle_check, vehicles
 from auv_mj.cli_shared import PROG, Parser, add_engine_flag, add_output_flags
 from auv_mj.errors import (
     EXIT_DIVERGED,
@@ -49,7 +49,7 @@ from auv_mj.errors import (
     warnings_as_lines,
 )
 from auv_mj.outputs import write_metrics
-from auv_mj.textio import partial_path, write_atomic
+from auv_mj.textio import create_exclusive, partial_path, write_atomic
 
 
 def _parser() -> Parser:
@@ -96,11 +96,13 @@ def _main(args) -> int:
         chosen = [("vehicle", args.vehicle)] if args.vehicle is not None else []
         params = manoeuvres.resolve(args.name, [*chosen, *args.overrides])
         manoeuvres.check_limits(params, *manoeuvres.vehicle_limits(params.vehicle))
+        vehicle_check.check(vehicles.get(params.vehicle))  # its MJCF, before any output
     except manoeuvres.ManoeuvreError as exc:
         raise InputError(str(exc)) from None
     name = args.name
     out = args.out or Path("runs") / f"manoeuvre_{name}"
-    with outdir.owned(out, "manoeuvre", force=args.force) as own:
+    names = (f"{name}.csv", f"{name}.png", "metrics.json")
+    with outdir.owned(out, "manoeuvre", force=args.force, outputs=names) as own:
         if stopped():
             raise KeyboardInterrupt
         result = manoeuvres.run(name, params, engine=args.engine, stop=stopped)
@@ -240,7 +242,7 @@ def figure(result: manoeuvres.Result, path: Path) -> None:
     ax_path.plot(s["y"][after], s["x"][after], color="C0", lw=1.5, label="manoeuvre")
     x0, y0 = s["x"][k0], s["y"][k0]
     ax_path.plot(y0, x0, "ko", ms=5, label="execute")
-    if result.name == "turning_circle":
+    if result.name == "turning_circle" and m:  # no metrics: interrupted before the execute
         _mark_turn(ax_path, s, m, k0)
     ax_path.set_xlabel("east y (m)")
     ax_path.set_ylabel("north x (m)")
@@ -293,7 +295,8 @@ def figure(result: manoeuvres.Result, path: Path) -> None:
         else f"stern planes fixed at {p.stern_deg:g} deg"
     )  # fmt: skip
     tmp = partial_path(path)
-    fig.savefig(tmp, dpi=110, format="png")
+    with create_exclusive(tmp, "wb") as f:
+        fig.savefig(f, dpi=110, format="png")
     plt.close(fig)
     os.replace(tmp, path)
 

@@ -28,10 +28,21 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from auv_mj.textio import write_atomic
+from auv_mj.textio import create_exclusive, write_atomic
 
 if TYPE_CHECKING:
     from auv_mj.results import RunResult
+
+TIMING = ("wall_time", "realtime_factor")
+"""The metrics that say how long a run took, not what it computed: they differ between two
+runs of the same scenario; everything else in metrics.json is equal."""
+
+
+def without_timing(values: Mapping) -> dict:
+    """``values`` (metrics) without :data:`TIMING`: what a recording holds of them, so the
+    same scenario records the same contents."""
+    return {k: v for k, v in values.items() if k not in TIMING}
+
 
 METRICS_WINDOW = 100.0  # s: the "last 100 s" over which steady-state errors are averaged
 SETTLED_BELOW = 0.1  # m: eta_e2 settling threshold
@@ -55,7 +66,7 @@ class CsvStream:
         self.path = path
         self.names = tuple(names)
         self._tmp = path.with_name(path.name + ".partial")
-        self._file = self._tmp.open("w", newline="\n")
+        self._file = create_exclusive(self._tmp, "w", newline="\n")
         self._file.write(",".join(self.names) + "\n")
 
     def __call__(self, block: Mapping[str, np.ndarray]) -> None:

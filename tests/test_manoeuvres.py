@@ -308,9 +308,11 @@ def test_cli_writes_its_files(tmp_path, capsys):
     header = (out / "zigzag.csv").read_text().splitlines()[0]
     assert header.split(",") == list(man.COLUMNS)
     assert (out / "zigzag.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert main(argv) == 2  # the folder holds a previous run: --force to replace it
+    (out / "notes.txt").write_text("mine")
+    assert main(argv) == 0  # a rerun replaces the previous manoeuvre's outputs
     assert main([*argv, "--force"]) == 0
-    assert main([*argv, "--force", "--vehicle", "remus100_6dof_fodrea"]) == 0
+    assert (out / "notes.txt").read_text() == "mine" and (out / "zigzag.png").is_file()
+    assert main([*argv, "--vehicle", "remus100_6dof_fodrea"]) == 0
     values = json.loads((out / "metrics.json").read_text())
     assert values["params"]["vehicle"] == "remus100_6dof_fodrea"
 

@@ -6,7 +6,7 @@ that removing it fails a test.
 2. outputs are never lost: --force replaces stale outputs only; a failure mid-run leaves
    ``*.partial`` files, never a half-written file under a final name;
 3. divergence: stops at once, keeps what was simulated, status "diverged", exit 3;
-4. interruption: SIGINT / SIGTERM finish every file, status "interrupted", exit 130, and the
+4. interruption: SIGINT / SIGTERM finish every file, status "interrupted", exit 130 / 143, and the
    recording verifies (``rerun rrd verify``, run with its config and data folders in a
    temporary folder, so it reads no user settings and records no usage data);
 5. callbacks: an exception inside the MuJoCo callback is one clear line naming the callback
@@ -22,10 +22,8 @@ script, not a timed test:  ``python tests/test_reliability.py soak``.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import datetime
-import io
 import json
 import math
 import os
@@ -42,12 +40,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from helpers import builtin, verify
-from hypothesis import HealthCheck, given, settings
+from helpers import builtin, run_cli, verify
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from auv_mj import callbacks, outdir, outputs, simulation
-from auv_mj.cli import main
 from auv_mj.scenario import DEFAULTS, ScenarioError, load_table, resolve
 
 QUIET = ["--quiet", "--no-record"]
@@ -60,14 +57,6 @@ def steps_to(t: float) -> int:
 
 
 CASE1_10X = 10 * 200.0 * math.pi  # s: ten times Case 1
-
-
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    """``auv-mj ARGS`` in this process: (exit status, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(args)
-    return status, out.getvalue(), err.getvalue()
 
 
 def one_line(text: str) -> str:
@@ -107,7 +96,7 @@ BAD_SETS = [
     (["t_end=inf"], ["'t_end'", "finite"]),
     (["vehicle.m=-inf"], ["'vehicle.m'", "finite"]),
     (["initial.pose=[0.0, nan, 0.0]"], ["'initial.pose[1]'", "finite"]),
-    (["t_end=" + "9" * 400], ["'t_end'", "finite"]),
+    (["t_end=" + "9" * 400], ["--set t_end", "more than 30 digits"]),  # as in a file
     (["initial.pose=[1e300, 0.0, 0.0]"], ["'initial.pose'", "within"]),
     (["t_end=0"], ["'t_end'", "> 0", "starts at 0"]),
     (["t_end=-5"], ["'t_end'", "> 0", "starts at 0"]),
@@ -338,6 +327,14 @@ random_tables = st.dictionaries(
 )
 
 
+def _case1_with(*changes) -> dict:
+    """CASE1 with ``(section, key), value`` pairs set."""
+    table = copy.deepcopy(CASE1)
+    for (section, key), value in zip(changes[::2], changes[1::2], strict=True):
+        table[section][key] = value
+    return table
+
+
 def _resolve_or_scenario_error(table: dict):
     try:
         scenario = resolve(table)
@@ -376,6 +373,11 @@ def test_any_text_as_a_scenario_file_is_a_scenario_or_a_scenario_error(text, tmp
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(table=mutated_case1(values=curated_values))
+# found by this test (exit 1: the compiled loop's "Int value is too large"), now refused
+@example(table=_case1_with(("simulation", "log_interval"), 1e300))
+@example(
+    table=_case1_with(("simulation", "log_interval"), 1e300, ("simulation", "timestep"), 1e-300)
+)
 def test_cli_run_of_a_mutated_case1_is_a_run_or_exit_2_never_a_traceback(table, tmp_path):
     # a short run: a valid end time is capped at 0.05 s (5 steps at the default timestep)
     end = table.get("t_end")
@@ -410,23 +412,19 @@ def test_cli_run_of_a_mutated_case1_is_a_run_or_exit_2_never_a_traceback(table, 
 # ----------------------------------------------------------------------------- 2. outputs kept
 
 
-def test_force_replaces_a_previous_runs_outputs_but_keeps_other_files(tmp_path):
+@pytest.mark.parametrize("force", [False, True])
+def test_a_rerun_replaces_the_previous_runs_outputs_but_keeps_other_files(tmp_path, force):
     out = tmp_path / "run"
     assert run_cli(["run", "case1", "--out", str(out), "--quiet", "--set", "t_end=1.0"])[0] == 0
     assert (out / "recording.rrd").is_file()
     (out / "notes.txt").write_text("my notes")
     (out / "figures" / "my_sketch.svg").write_text("<svg/>")
     (out / "timeseries.csv.partial").write_text("t,x\n0.0,")  # a killed run's leftover
-    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
 
-    # without --force: refused, nothing touched
-    status, _, stderr = run_cli(["run", "case1", "--out", str(out), *QUIET])
-    assert status == 2 and "--force" in one_line(stderr)
-    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
-
-    # with --force and --no-record: no stale recording.rrd is left to contradict the new run
+    # a rerun with --no-record: no stale recording.rrd is left to contradict the new run;
+    # --force changes nothing for a folder the previous `auv-mj run` wrote
     status, _, _ = run_cli(
-        ["run", "case1", "--out", str(out), *QUIET, "--force", "--set", "t_end=0.5"]
+        ["run", "case1", "--out", str(out), *QUIET, "--set", "t_end=0.5", *(["--force"] * force)]
     )
     assert status == 0
     assert not (out / "recording.rrd").exists()
@@ -436,6 +434,19 @@ def test_force_replaces_a_previous_runs_outputs_but_keeps_other_files(tmp_path):
     assert (out / "figures" / "trajectory.png").is_file()
     assert metrics_of(out)["steps"] == round(0.5 / DT)
     assert "t_end = 0.5" in (out / "scenario.toml").read_text()
+
+
+def test_a_folder_no_run_wrote_needs_force_and_force_keeps_its_files(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("my notes")
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    status, _, stderr = run_cli(["run", "case1", "--out", str(out), *QUIET])
+    assert status == 2 and "--force" in one_line(stderr)
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    assert run_cli(["run", "case1", "--out", str(out), *QUIET, "--force"])[0] == 0
+    assert (out / "notes.txt").read_text() == "my notes"
+    assert (out / "metrics.json").is_file()
 
 
 @pytest.mark.parametrize("failing", ["csv", "recording"])
@@ -635,7 +646,7 @@ def signalled_runs(tmp_path_factory):
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
 def test_a_signal_finishes_every_file_with_status_interrupted(signalled_runs, name, tmp_path):
     out, returncode, stdout, stderr = signalled_runs[name]
-    assert returncode == 130, stderr
+    assert returncode == 128 + int(SIGNALS[name]), stderr  # 130 for SIGINT, 143 for SIGTERM
     assert "interrupted" in stdout and "Traceback" not in stderr
     assert not list(out.glob("*.partial")) and not (out / "figures.partial").exists()
     m = metrics_of(out)
@@ -750,6 +761,55 @@ def test_same_scenario_and_seed_give_identical_outputs_across_runs_and_processes
     assert all(m == metrics[0] for m in metrics)
     scenario = [(f / "scenario.toml").read_bytes() for f in folders]
     assert all(s == scenario[0] for s in scenario)
+
+
+def _recorded_twice(tmp_path) -> list[Path]:
+    args = ["run", "case1", "--quiet", "--set", "t_end=5", "--set", "disturbance.seed=7"]
+    paths = []
+    for i in range(2):
+        assert run_cli([*args, "--out", str(tmp_path / f"r{i}")])[0] == 0
+        paths.append(tmp_path / f"r{i}" / "recording.rrd")
+    return paths
+
+
+def _contents(path: Path) -> list:
+    """Every chunk's entity, kind and columns, without Rerun's own row ids (TUIDs), as
+    sorted text."""
+    from helpers import read_chunks
+
+    _, chunks = read_chunks(path)
+    out = []
+    for chunk in chunks:
+        batch = chunk.to_record_batch()
+        columns = {n: batch.column(n).to_pylist() for n in batch.schema.names if "RowId" not in n}
+        out.append(repr((chunk.entity_path, chunk.is_static, sorted(columns.items()))))
+    return sorted(out)  # Rerun's batcher flushes from a thread: chunks may come in any order
+
+
+def test_the_same_scenario_records_the_same_contents(tmp_path):
+    from auv_mj.viz.recording import summarize
+
+    paths = _recorded_twice(tmp_path)
+    ids = {summarize(p)["recording_id"] for p in paths}
+    assert len(ids) == 1 and None not in ids
+    first, second = (_contents(p) for p in paths)
+    assert len(first) > 20 and first == second
+    text = "".join(first)
+    assert "wall_time" not in text and "RecordingInfo:start_time" not in text
+
+
+@pytest.mark.slow  # the rerun CLI, a subprocess
+def test_rerun_rrd_compare_finds_two_recordings_of_the_same_scenario_equal(tmp_path):
+    from helpers import rerun_cli, rerun_env
+
+    paths = _recorded_twice(tmp_path)
+    done = subprocess.run(
+        [*rerun_cli(), "rrd", "compare", "--unordered", *map(str, paths)],
+        capture_output=True, text=True, env=rerun_env(tmp_path / "home"), timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    # the bytes differ: Rerun gives every chunk and row a time-based id (docs/performance.md)
+    assert paths[0].read_bytes() != paths[1].read_bytes()
 
 
 # ----------------------------------------------------------------------------- 7. memory

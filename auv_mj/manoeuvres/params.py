@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 
 from auv_mj.controllers.depth import DepthParams
 from auv_mj.integrators import INTEGRATOR_NAMES
+from auv_mj.scenario import MAX_STEPS
 
 COLUMNS = (
     "t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
@@ -32,6 +33,11 @@ _PILOT = DepthParams()
 
 def _p(default: Any, help: str, unit: str = "") -> Any:
     return field(default=default, metadata={"help": help, "unit": unit})
+
+
+MAX_SAMPLES = 2_000_000
+"""Most samples a manoeuvre records (each a row of the manoeuvre's columns, 144 bytes: 288 MB;
+the shipped manoeuvres record up to 3,000)."""
 
 
 @dataclass(frozen=True)
@@ -100,6 +106,18 @@ class ManoeuvreParams:
                 raise ManoeuvreError(
                     f"{name}.{key} must be one of {', '.join(allowed)}, got {getattr(self, key)!r}"
                 )
+        steps = (self.approach + self.duration) / self.timestep
+        if not steps <= MAX_STEPS:  # the same cap as a scenario's
+            raise ManoeuvreError(
+                f"{name}: (approach + duration) / timestep = {steps:.3g} physics steps; at most "
+                f"{MAX_STEPS:.0e} are allowed"
+            )
+        samples = (self.approach + self.duration) / self.control_period
+        if not samples <= MAX_SAMPLES:
+            raise ManoeuvreError(
+                f"{name}: (approach + duration) / control_period = {samples:.3g} recorded "
+                f"samples; at most {MAX_SAMPLES:.0e} are allowed (raise control_period)"
+            )
         ratio = self.control_period / self.timestep
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ManoeuvreError(

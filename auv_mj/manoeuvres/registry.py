@@ -68,9 +68,12 @@ def keys(name: str) -> list[tuple[str, Any, str, str]]:
 def parse_assignment(text: str) -> tuple[str, Any]:
     """``"rudder_deg=25"`` -> ``("rudder_deg", 25)``: the value read as TOML (numbers,
     true/false, "strings"), a bare word as a string (as ``auv-mj run --set``)."""
-    parsed = split_assignment(text)
+    try:
+        parsed = split_assignment(text)
+    except ValueError as exc:  # too deep, too long, too many digits
+        raise ManoeuvreError(str(exc)) from None
     if parsed is None:
-        raise ManoeuvreError(f"--set takes KEY=VALUE (e.g. rudder_deg=25), got {text!r}")
+        raise ManoeuvreError(f"--set takes KEY=VALUE (e.g. rudder_deg=25), got {text!r:.80}")
     return parsed
 
 
