@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from auv_mj.native.ffi import COMPILE_NOTICE
+
 ROOT = Path(__file__).resolve().parents[1]  # the repository's root
 
 FREE_HULL = """
@@ -58,8 +60,8 @@ def run_cli(args: list[str]) -> tuple[int, str, str]:
 
 def one_line(text: str) -> str:
     """The one non-empty line of ``text`` (a command's stderr), asserting there is one and no
-    traceback."""
-    lines = [line for line in text.splitlines() if line.strip()]
+    traceback; the notice that compiled code is being built (a first run) is not counted."""
+    lines = [line for line in text.splitlines() if line.strip() and line != COMPILE_NOTICE]
     assert len(lines) == 1 and "Traceback" not in text, text
     return lines[0]
 

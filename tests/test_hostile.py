@@ -29,6 +29,7 @@ from hypothesis import strategies as st
 
 from auv_mj import outdir
 from auv_mj.cli import main
+from auv_mj.native.ffi import COMPILE_NOTICE
 from auv_mj.simulation import columns_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,7 +44,7 @@ def cli(*args: str, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
 
 
 def one_line(stderr: str) -> str:
-    lines = [line for line in stderr.splitlines() if line.strip()]
+    lines = [line for line in stderr.splitlines() if line.strip() and line != COMPILE_NOTICE]
     assert len(lines) == 1, stderr
     assert "Traceback" not in stderr
     return lines[0]

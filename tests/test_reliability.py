@@ -40,7 +40,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from helpers import builtin, run_cli, verify
+from helpers import COMPILE_NOTICE, builtin, run_cli, verify
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
@@ -60,7 +60,7 @@ CASE1_10X = 10 * 200.0 * math.pi  # s: ten times Case 1
 
 
 def one_line(text: str) -> str:
-    text = text.strip()
+    text = "\n".join(line for line in text.splitlines() if line != COMPILE_NOTICE).strip()
     assert "\n" not in text and "Traceback" not in text, text
     return text
 

@@ -134,6 +134,13 @@ is being built: loading it from numba's cache takes well under a second, buildin
 _NOTICED = threading.Event()  # said once per process
 
 
+COMPILE_NOTICE = (
+    "auv-mj: building the compiled code (the first run after installing, of a new controller "
+    "or after a change to its sources; up to about half a minute, once)"
+)
+"""The line a long compile prints on stderr (an informational line, not an error)."""
+
+
 def compile_notice(after: float | None = None) -> threading.Timer:
     """A started timer that, unless cancelled within ``after`` s (default
     :data:`COMPILE_NOTICE_AFTER`), prints one line on stderr saying the compiled code is being
@@ -143,12 +150,7 @@ def compile_notice(after: float | None = None) -> threading.Timer:
         if not _NOTICED.is_set():
             _NOTICED.set()
             with contextlib.suppress(OSError, ValueError):
-                print(
-                    "auv-mj: building the compiled code (the first run after installing or "
-                    "changing auv_mj/native; up to about half a minute, once)",
-                    file=sys.stderr,
-                    flush=True,
-                )
+                print(COMPILE_NOTICE, file=sys.stderr, flush=True)
 
     timer = threading.Timer(COMPILE_NOTICE_AFTER if after is None else after, say)
     timer.daemon = True
