@@ -17,6 +17,9 @@ from auv_mj.limits import INPUT_LIMIT, SPEED_LIMIT
 from auv_mj.signals import wrap_angle
 from auv_mj.trajectories import desired_heading
 
+# what the compiled drivers return (auv_mj.native.loop), for auv_mj.simulation.run to act on
+CONTINUE, FULL, DONE, DIVERGED, RESET, RUNAWAY, BAD_INPUT, BAD_LOG = 0, 1, 2, 3, 4, 5, 6, 7
+
 
 def state_ok(u: float, v: float, r: float) -> bool:
     """False when the body velocity has run away (|u| + |v| + |r| >= the speed limit) or is

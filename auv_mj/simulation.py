@@ -42,7 +42,21 @@ from auv_mj.disturbances import Disturbance
 from auv_mj.dynamics import current_force
 from auv_mj.horizontal6 import HorizontalView
 from auv_mj.limits import SPEED_LIMIT
-from auv_mj.loop_step import StepMetrics, accumulate, clamp, command_ok, loop_row, state_ok
+from auv_mj.loop_step import (
+    BAD_INPUT,
+    BAD_LOG,
+    DIVERGED,
+    DONE,
+    FULL,
+    RESET,
+    RUNAWAY,
+    StepMetrics,
+    accumulate,
+    clamp,
+    command_ok,
+    loop_row,
+    state_ok,
+)
 from auv_mj.outputs import MetricsAccumulator
 from auv_mj.plant import Plant
 from auv_mj.results import RunResult
@@ -126,29 +140,9 @@ def run(
     n_steps = round(scenario.t_end / dt)
     log_every = scenario.log_every
     six_dof = scenario.six_dof  # (autopilot params, allocation) for a 6-DOF vehicle
-    if plant is None:
-        plant = Plant.load(
-            scenario.vehicle,
-            vehicle=scenario.vehicle_model,
-            timestep=dt,
-            integrator=scenario.integrator,
-            input_limits=None if six_dof else scenario.input_limits,
-            engine=hydro_engine(scenario),
-            hydrodynamics=scenario.hydrodynamics,
-        )
-    if six_dof is not None and not isinstance(plant, HorizontalView):
-        plant = HorizontalView(plant, *six_dof, dt)  # the planar loop on the 6-DOF vehicle
+    plant, disturbance, field, trajectory, controller, params = components(scenario, plant)
     view_row = plant.log_row if six_dof is not None else None
     vehicle = plant.params
-    disturbance = Disturbance(scenario.disturbance, vehicle, scenario.t_end)
-    plant.set_disturbance(disturbance)
-    field = scenario.current_field()  # an ocean current (not the paper), or None
-    plant.set_current_field(field)
-    init = scenario.table["initial"]
-    plant.reset(init["pose"], init["velocity"])
-    trajectory = get_trajectory(scenario.table["trajectory"])
-    controller = scenario.controller()
-    params = scenario.controller_params()
     ell = controller.reference_offset(params)  # the reference point of eq. (6)
     step_controller, log_controller = controller.step, controller.log
     cstate = controller.initial_state(params)
@@ -221,25 +215,8 @@ def run(
 
     k = 0
     t = 0.0
-    compiled, reason = None, ""
-    # a run with a current field has Python hydrodynamics (the compiled handler has no
-    # fields), so it takes the Python loop too
-    if scenario.engine == "native":
-        if plant.hydro_engine != "native":
-            reason = "the hydrodynamics run in Python (an ocean current, or no compiled code)"
-        else:
-            from auv_mj.native import loop as native_loop
-
-            why = native_loop.missing(controller, trajectory, disturbance, plant)
-            if why is None:
-                compiled = native_loop.build(
-                    plant, controller, params, trajectory, disturbance, scenario, width
-                )
-                reason = compiled.prepare(buf)  # compiles, or says why it does not
-                if reason:
-                    compiled = None
-            else:
-                reason = why
+    compiled, reason = compiled_loop(scenario, (plant, disturbance, field, trajectory,
+                                                controller, params), buf)  # fmt: skip
     engines = ("native" if compiled is not None else "python", plant.hydro_engine)
     # MuJoCo's own warnings (printed to stdout and appended to MUJOCO_LOG.TXT in the working
     # folder by default) are collected instead, and the first is quoted if the run diverges
@@ -259,23 +236,28 @@ def run(
                         compiled.finish(buf, start, rows)
                         step_first = True
                         t = k * dt
-                        if code == native_loop.FULL:
+                        if code == FULL:
                             flush()
-                        elif code in (native_loop.DIVERGED, native_loop.RESET):
+                        elif code in (DIVERGED, RESET):
                             meas = tuple(compiled.out[:6].tolist())
                             status = "diverged"
-                            reset = code == native_loop.RESET
+                            reset = code == RESET
                             message = _divergence_message(t, meas, reset)
                             if reset and mj_warnings:
                                 message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
                             break
-                        elif code == native_loop.RUNAWAY:
+                        elif code == RUNAWAY:
                             status = "diverged"
                             message = _runaway_message(t, *compiled.out[:2].tolist())
                             break
-                        elif code == native_loop.BAD_INPUT:  # the 6-DOF plant refuses it
+                        elif code == BAD_INPUT:  # the 6-DOF plant refuses it
                             raise compiled.input_error()
-                        if code == native_loop.DONE:
+                        elif code == BAD_LOG:
+                            raise ValueError(
+                                f"{type(controller).__name__}.log returned other than the "
+                                f"{width - LOOP_COLUMNS} values its signals declare"
+                            )
+                        if code == DONE:
                             break
                         if progress is not None and k >= next_report:
                             progress(t)
@@ -366,6 +348,58 @@ def run(
     return result(k)
 
 
+LOOP_COLUMNS = 20  # loop_step.loop_row's
+
+
+def components(scenario: Scenario, plant=None) -> tuple:
+    """(plant, disturbance, current field, trajectory, controller, params) of a run of
+    ``scenario``, set up and reset to its initial state (``plant``: one of its own, e.g. a
+    :class:`auv_mj.horizontal6.HorizontalView`, instead of the scenario's vehicle)."""
+    six_dof = scenario.six_dof  # (autopilot params, allocation) for a 6-DOF vehicle
+    if plant is None:
+        plant = Plant.load(
+            scenario.vehicle,
+            vehicle=scenario.vehicle_model,
+            timestep=scenario.timestep,
+            integrator=scenario.integrator,
+            input_limits=None if six_dof else scenario.input_limits,
+            engine=hydro_engine(scenario),
+            hydrodynamics=scenario.hydrodynamics,
+        )
+    if six_dof is not None and not isinstance(plant, HorizontalView):
+        plant = HorizontalView(plant, *six_dof, scenario.timestep)  # the planar loop on 6-DOF
+    disturbance = Disturbance(scenario.disturbance, plant.params, scenario.t_end)
+    plant.set_disturbance(disturbance)
+    field = scenario.current_field()  # an ocean current (not the paper), or None
+    plant.set_current_field(field)
+    init = scenario.table["initial"]
+    plant.reset(init["pose"], init["velocity"])
+    trajectory = get_trajectory(scenario.table["trajectory"])
+    controller, params = scenario.controller(), scenario.controller_params()
+    return plant, disturbance, field, trajectory, controller, params
+
+
+def compiled_loop(scenario: Scenario, parts: tuple, buf: np.ndarray):
+    """(the run's compiled loop, ""), or (None, why it takes the Python loop) for the
+    :func:`components` ``parts`` and the block buffer ``buf``; compiling (or loading from the
+    disk cache) happens here, before anything steps."""
+    plant, disturbance, _, trajectory, controller, params = parts
+    if scenario.engine != "native":
+        return None, ""
+    if plant.hydro_engine != "native":
+        return None, "the hydrodynamics run in Python (an ocean current, or no compiled code)"
+    from auv_mj.native import loop as native_loop  # numba: only when compiled code can run
+
+    why = native_loop.missing(controller, trajectory, disturbance, plant)
+    if why is not None:
+        return None, why
+    compiled = native_loop.build(
+        plant, controller, params, trajectory, disturbance, scenario, buf.shape[1]
+    )
+    why = compiled.prepare(buf)  # compiles, or says why it does not
+    return (None, why) if why else (compiled, "")
+
+
 _warnings_lock = threading.Lock()
 _warning_lists: dict[int, list[str]] = {}  # thread -> the warnings of the run it steps
 _warning_previous: list = [None]  # the handler before the first collecting run
@@ -423,32 +457,31 @@ def hydro_engine(scenario: Scenario) -> str:
 
 
 def loop_engine(scenario: Scenario) -> str:
-    """The loop a run of ``scenario`` is expected to take: ``native`` when its hydrodynamics
-    are compiled (:func:`hydro_engine`), its vehicle is planar or flown through
-    :class:`auv_mj.horizontal6.HorizontalView`, and its controller's ``step``/``log`` and its
-    trajectory's ``sample`` are plain functions the compiler can try; else ``python``. Whether
-    they compile is found when the run starts (a run whose components do not compile takes
-    the Python loop and says why). Such runs share no Python callback and release the GIL
-    while they step, so a sweep runs them on threads."""
+    """The loop a run of ``scenario`` takes: ``native`` when its hydrodynamics are compiled
+    (:func:`hydro_engine`) and its components compile (:func:`compiled_loop`: found by
+    compiling them, once per combination of engine, controller, trajectory, vehicle and
+    allocation in a process), else ``python``. Such runs share no Python callback and release
+    the GIL while they step, so a sweep runs them on threads; a Python loop, which user code
+    can hold for ever, goes to processes that a signal can end."""
     if hydro_engine(scenario) != "native":
         return "python"
-    from auv_mj.native import pure
-    from auv_mj.plant import planar_vehicle
+    table = scenario.table
+    key = (
+        *(repr(table.get(a, {}).get(b)) for a, b in (
+            ("simulation", "engine"), ("controller", "kind"), ("vehicle", "model"),
+            ("six_dof", "allocation"),
+        )),
+        repr(table.get("trajectory")),
+    )  # fmt: skip
+    engine = _LOOP_ENGINES.get(key)
+    if engine is None:
+        parts = components(scenario)
+        compiled, _ = compiled_loop(scenario, parts, np.empty((1, len(schema_for(scenario).names))))
+        engine = _LOOP_ENGINES[key] = "native" if compiled is not None else "python"
+    return engine
 
-    vehicle = scenario.vehicle_model
-    if scenario.six_dof is None and not planar_vehicle(vehicle.mjcf, vehicle.body):
-        return "python"
-    trajectory = get_trajectory(scenario.table["trajectory"])
-    try:
-        for cls, name in (
-            (scenario.controller_class, "step"),
-            (scenario.controller_class, "log"),
-            (type(trajectory), "sample"),
-        ):
-            pure.method(cls, name)
-    except pure.NotCompilable:
-        return "python"
-    return "native"
+
+_LOOP_ENGINES: dict[tuple, str] = {}
 
 
 def _divergence_message(t: float, meas, unstable: bool) -> str:

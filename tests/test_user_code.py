@@ -229,7 +229,7 @@ def test_a_broken_entry_point_is_named_and_the_rest_still_listed(monkeypatch):
     )
     status, stdout, stderr = run_cli(["controllers"])
     assert status == 0
-    assert "broken" in stdout and "ct " in stdout and "smc " in stdout
+    assert "broken: cannot be used" in stdout and "\nct: " in stdout and "\nsmc: " in stdout
     line = one_line(stderr)
     assert "warning" in line and "no_such_module_26:Nothing" in line
 

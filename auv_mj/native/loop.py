@@ -43,7 +43,22 @@ from auv_mj.disturbances import Disturbance, disturbance, noise_index
 from auv_mj.dynamics import body_velocity
 from auv_mj.horizontal6 import HorizontalView
 from auv_mj.limits import INPUT_LIMIT
-from auv_mj.loop_step import StepMetrics, accumulate, clamp, command_ok, loop_row, state_ok
+from auv_mj.loop_step import (
+    BAD_INPUT,
+    BAD_LOG,
+    CONTINUE,
+    DIVERGED,
+    DONE,
+    FULL,
+    RESET,
+    RUNAWAY,
+    StepMetrics,
+    accumulate,
+    clamp,
+    command_ok,
+    loop_row,
+    state_ok,
+)
 from auv_mj.native import ffi, hydro, pure
 from auv_mj.native.compile import (
     BAD_QACC_OFFSET,
@@ -58,8 +73,6 @@ from auv_mj.native.views import view
 from auv_mj.plant import free_body_velocity, rotation_to_euler
 from auv_mj.signals import unwrap_to
 
-# codes a driver returns
-CONTINUE, FULL, DONE, DIVERGED, RESET, RUNAWAY, BAD_INPUT, BAD_LOG = 0, 1, 2, 3, 4, 5, 6, 7
 BAD_QPOS, BAD_QACC = mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQACC
 LOOP_COLUMNS = 20  # loop_step.loop_row
 VIEW_COLUMNS = 12  # auv_mj.signals.SIX_DOF_SIGNALS
