@@ -180,3 +180,26 @@ def test_no_import_circle_among_the_packages_modules():
         TopologicalSorter(graph).prepare()
     except CycleError as exc:
         pytest.fail(f"import circle: {' -> '.join(exc.args[1])}")
+
+
+def test_the_package_is_the_same_in_a_checkout_as_in_a_wheel():
+    """In a checkout, auv_mj.controllers and auv_mj.viz are the top-level folders (as a
+    wheel carries them inside the package), and nothing else of the repository is part of
+    the package: auv_mj.tests, auv_mj.bench, auv_mj.docs do not import."""
+    code = (
+        "import importlib, auv_mj.controllers, auv_mj.viz, auv_mj.controllers.ct as ct\n"
+        "print(auv_mj.controllers.__file__); print(auv_mj.viz.__file__); print(ct.__name__)\n"
+        "for name in ('tests', 'bench', 'docs', 'examples', 'models'):\n"
+        "    try:\n"
+        "        importlib.import_module('auv_mj.' + name)\n"
+        "    except ModuleNotFoundError:\n"
+        "        print('no', name)\n"
+        "    else:\n"
+        "        print('yes', name)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout.split("\n")  # fmt: skip
+    assert out[0] == str(ROOT / "controllers" / "__init__.py")
+    assert out[1] == str(ROOT / "viz" / "__init__.py")
+    assert out[2] == "auv_mj.controllers.ct"
+    assert out[3:8] == ["no tests", "no bench", "no docs", "no examples", "no models"]
