@@ -61,7 +61,7 @@ from auv_mj.outputs import MetricsAccumulator
 from auv_mj.plant import Plant
 from auv_mj.results import RunResult
 from auv_mj.scenario import Scenario
-from auv_mj.signals import SIX_DOF_PANELS, SIX_DOF_SIGNALS, Schema
+from auv_mj.signals import LOOP_SIGNALS, SIX_DOF_PANELS, SIX_DOF_SIGNALS, Schema
 from auv_mj.trajectories import get_trajectory
 from auv_mj.usercode import describe
 
@@ -255,7 +255,7 @@ def run(
                         elif code == BAD_LOG:
                             raise ValueError(
                                 f"{type(controller).__name__}.log returned other than the "
-                                f"{width - LOOP_COLUMNS} values its signals declare"
+                                f"{width - len(LOOP_SIGNALS)} values its signals declare"
                             )
                         if code == DONE:
                             break
@@ -348,9 +348,6 @@ def run(
     return result(k)
 
 
-LOOP_COLUMNS = 20  # loop_step.loop_row's
-
-
 def components(scenario: Scenario, plant=None) -> tuple:
     """(plant, disturbance, current field, trajectory, controller, params) of a run of
     ``scenario``, set up and reset to its initial state (``plant``: one of its own, e.g. a
@@ -393,7 +390,7 @@ def compiled_loop(scenario: Scenario, parts: tuple, buf: np.ndarray):
     why = native_loop.missing(controller, trajectory, disturbance, plant)
     if why is not None:
         return None, why
-    compiled = native_loop.build(
+    compiled = native_loop.compiled_run(
         plant, controller, params, trajectory, disturbance, scenario, buf.shape[1]
     )
     why = compiled.prepare(buf)  # compiles, or says why it does not

@@ -95,8 +95,7 @@ def test_no_function_of_the_native_package_restates_a_pure_one():
             if (inspect.isfunction(f) or hasattr(f, "py_func"))
             and getattr(f, "__module__", "") == module.__name__
         }  # fmt: skip
-        shared = own & pure_names - {"build"}  # loop.build and currents.build: homonyms
-        assert not shared, (name, sorted(shared))
+        assert not own & pure_names, (name, sorted(own & pure_names))
 
 
 six_view_ = st.builds(
@@ -414,7 +413,8 @@ def test_the_compiled_loop_runs_the_components_own_functions(monkeypatch):
     plant = Plant.load(sc.vehicle, vehicle=sc.vehicle_model, timestep=sc.timestep, engine="native")
     dist = Disturbance(sc.disturbance, plant.params, sc.t_end)
     trajectory = TRAJECTORIES["trajectory1"]
-    compiled = native_loop.build(plant, CT(), sc.controller_params(), trajectory, dist, sc, 23)
+    params = sc.controller_params()
+    compiled = native_loop.compiled_run(plant, CT(), params, trajectory, dist, sc, 23)
     step, log, sample = (call.__closure__[0].cell_contents for call in compiled._components)
     assert (step, log, sample) == (ct.step, CT.log, Sinusoid.sample)
     assert step is ct.step and log is CT.log and sample is Sinusoid.sample
@@ -435,7 +435,7 @@ def test_the_compiled_loop_runs_the_components_own_functions(monkeypatch):
 def test_math_remainder_compiles_to_cs_exact_remainder(a):
     """wrap_angle (signals) compiled: math.remainder becomes C99's remainder(), the IEEE
     remainder CPython computes, so headings wrap to the same bits on both engines."""
-    native_pure.register(wrap_angle)
+    native_pure.compilable(wrap_angle)
     compiled = _compiled_wrap_angle()
     assert compiled(a) == wrap_angle(a)
     assert compiled(math.pi) == compiled(-math.pi) == math.pi
@@ -633,7 +633,7 @@ def test_the_compiled_state_read_equals_state6():
     plant = _six_dof("python")
     rng = np.random.default_rng(17)
     work = np.zeros(native_loop.WORK_SIZE)
-    native_pure.register(native_loop._state6)
+    native_pure.compilable(native_loop._state6)
     state6 = numba.njit(native_loop._state6)
     for k in range(500):
         qpos = np.concatenate((rng.normal(size=3) * 50, rng.normal(size=4)))
@@ -859,5 +859,5 @@ def test_the_cache_stamps_cover_every_source_the_compiled_code_reaches():
     assert native_hydro.planar._cache.__class__.stamp == native_pure.source_stamp(
         native_hydro._SOURCES
     )
-    files = native_pure.register(ct.step)
+    files = native_pure.compilable(ct.step)
     assert {Path(f).name for f in files} >= {"ct.py", "transform.py", "observer.py", "hydro.py"}

@@ -165,15 +165,15 @@ def load_view(typingctx, array, start, view_type):
         base = context.cast(builder, args[1], signature.args[1], types.intp)
         count = [0]
 
-        def build(ty):
+        def assemble(ty):
             if isinstance(ty, types.BaseTuple):
-                return context.make_tuple(builder, ty, [build(item) for item in ty.types])
+                return context.make_tuple(builder, ty, [assemble(item) for item in ty.types])
             index = builder.add(base, context.get_constant(types.intp, count[0]))
             count[0] += 1
             pointer = cgutils.get_item_pointer(context, builder, array_type, values, [index])
             return context.cast(builder, builder.load(pointer), types.float64, ty)
 
-        return build(target)
+        return assemble(target)
 
     return target(array, start, view_type), codegen
 

@@ -105,7 +105,7 @@ for _f in (
     added_mass.body_kinematics, added_mass.general_passive,
     hydro6.body_wrench, hydro6.buoyancy_wrench, hydro6.servo_rate,
 ):  # fmt: skip
-    _SOURCES |= pure.register(_f)
+    _SOURCES |= pure.compilable(_f)
 # cached under a stamp of this package and every source the handlers reach: a change to
 # any of them recompiles the callback
 jit, cfunc = cached_jit(pure.source_stamp(_SOURCES))

@@ -74,8 +74,6 @@ from auv_mj.plant import free_body_velocity, rotation_to_euler
 from auv_mj.signals import unwrap_to
 
 BAD_QPOS, BAD_QACC = mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQACC
-LOOP_COLUMNS = 20  # loop_step.loop_row
-VIEW_COLUMNS = 12  # auv_mj.signals.SIX_DOF_SIGNALS
 
 
 @pure.has_overload
@@ -360,7 +358,9 @@ def _view_missing(view6: HorizontalView) -> str | None:
     return None
 
 
-def build(plant, controller, params, trajectory, disturbance, scenario, width) -> Compiled:
+def compiled_run(
+    plant, controller, params, trajectory, disturbance, scenario, width
+) -> Compiled:
     """The compiled loop of a run whose components :func:`missing` accepts: :class:`Compiled`
     for the planar hull, :class:`Compiled6` for a 6-DOF vehicle's
     :class:`auv_mj.horizontal6.HorizontalView`."""

@@ -57,7 +57,7 @@ def _remainder(x, y):  # math.remainder in compiled code: C99's remainder(), as 
 
 def has_overload(f: pytypes.FunctionType) -> pytypes.FunctionType:
     """Mark ``f`` as compiled through its own ``numba.extending.overload`` (its Python body
-    is what Python callers run): :func:`register` leaves it alone."""
+    is what Python callers run): :func:`compilable` leaves it alone."""
     _OWN_OVERLOAD.add(f)
     return f
 
@@ -108,7 +108,7 @@ def _source_file(f: pytypes.FunctionType) -> str | None:
     return path if path and Path(path).is_file() else None
 
 
-def register(f: pytypes.FunctionType) -> frozenset[str]:
+def compilable(f: pytypes.FunctionType) -> frozenset[str]:
     """Make ``f`` and every plain function it can call callable from compiled code; returns
     the source files of that call graph (what the disk cache is keyed by)."""
     with _LOCK:
@@ -186,7 +186,7 @@ def bind(m: Method, arity: int) -> pytypes.FunctionType:
                 return f(a, b, c, d, e)
     else:
         raise ValueError(f"no calling convention for {arity} arguments")
-    register(call)
+    compilable(call)
     return call
 
 
@@ -256,7 +256,7 @@ def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
         compiled = _SPECIALISED.get(key)
         if compiled is None:
             driver = factory(*components)
-            files = set(register(driver))
+            files = set(compilable(driver))
             stamp = source_stamp(files | {inspect.getsourcefile(factory)})
             compiled = numba.njit(**OPTIONS)(driver)
             compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(driver)
