@@ -15,10 +15,9 @@ the axial distance aft of the (truncated) nose tip, in metres:
 ``L = a + b + c - a_offset - c_offset``. The untruncated tail (2.2) closes to a point at
 ``x = l_f + c`` with half-angle ``theta``; the offsets cut both ends flat, leaving discs of
 radius about 0.039 m (nose) and 0.016 m (tail, where the propeller sits).
-The thesis text was not at hand when this was written: the form above was cross-checked
-against a public re-implementation of the Myring profile in Prestero's notation, and
-the numbers against the project notes (which flag b, c, theta as secondary-source values;
-they reproduce Prestero's l_f = 0.828 m and L = 1.33 m).
+The form above is cross-checked against a public re-implementation of the Myring profile in
+Prestero's notation (the thesis text itself is not quoted here); b, c and theta are
+secondary-source values, and they reproduce Prestero's l_f = 0.828 m and L = 1.33 m.
 
 The mesh is the profile revolved about the body x axis, nose at +x, origin at the volume
 centroid (the centre of buoyancy, which the planar model puts at the CG). Vertices are

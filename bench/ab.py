@@ -6,7 +6,7 @@
 Times 10,000 RK4 steps of 10 ms (the MJCF's own setting, ``Plant.load()``) of: bare ``mj_step``
 (floor), the plant with its hydrodynamics callback, the plant with the eq. (40) disturbance,
 and the closed loop (``simulation.run``, no sink) pinned to the same RK4 at 10 ms, so every row
-is per the same step (the closed-loop default is Euler at 5 ms since commit 79f39fe; the
+is per the same step (the closed-loop default is Euler at 5 ms; the
 per-step cost of the default is in ``bench/run.py``). Interleaved for
 REPS repetitions (default 9), in process CPU time, which a busy machine disturbs less than wall
 time. Prints the median and minimum per step and the ratio to the floor. Uses only the public

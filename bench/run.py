@@ -1,4 +1,4 @@
-"""auv-mj's speed beside the physics floor and its peers (issue 5), measured in one run.
+"""auv-mj's speed beside the physics floor and its peers, measured in one run.
 
     python bench/run.py [--write] [--reps N] [--quick] [--doc PATH]
     python bench/run.py --six-dof [--write] [--reps N] [--quick] [--doc PATH]
