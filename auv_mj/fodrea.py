@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import sys
 
+from auv_mj import vehicles
 from auv_mj.params6 import SixDofParams
 
 U0 = 1.5  # m/s: the speed of the revised derivatives (Prestero's cruise)
@@ -84,8 +85,6 @@ def fields(base: SixDofParams) -> dict[str, float]:
 
 
 def main() -> int:
-    from auv_mj import vehicles
-
     print("Fodrea's derivatives at U0 = 1.5 m/s:")
     for key, value in derivatives().items():
         print(f"  {key} = {value:.6f}")

@@ -158,7 +158,7 @@ def build_mesh(
     diameter on both y and z); ``n_nose``, ``n_tail`` as in :func:`profile_points`.
     Vertices are rounded to ``VERTEX_DECIMALS`` so the mesh equals its OBJ file.
     """
-    import trimesh
+    import trimesh  # deferred: only building the mesh needs trimesh (0.3 s to import)
 
     outline = profile_points(profile, n_nose, n_tail)
     mesh = trimesh.creation.revolve(outline, sections=sections, transform=_REVOLVE_Z_TO_BODY_X)

@@ -14,8 +14,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from auv_mj.disturbances import Disturbance
 from auv_mj.dynamics import derivative
 from auv_mj.params import VehicleParams
+from auv_mj.trajectories import get_trajectory
 
 Schedule = Sequence[tuple[float, float, float]]
 """Piecewise-constant inputs: (t_start s, tau_u N, tau_r N m), t_start ascending from 0."""
@@ -94,8 +96,6 @@ def closed_loop(scenario, t_eval: np.ndarray, rtol: float = 1e-10, atol: float =
     restarts at every noise sample. Returns states (len(t_eval), 6 + own states): (x, y, psi,
     u, v, r, then CT's xi_x, xi_y, tau_cu, tau_cr).
     """
-    from auv_mj.disturbances import Disturbance
-    from auv_mj.trajectories import get_trajectory
 
     ctl = scenario.controller()
     if not ctl.continuous:

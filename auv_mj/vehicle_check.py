@@ -94,7 +94,7 @@ def _problem(
 
 
 def _kinds(model) -> str:
-    import mujoco
+    import mujoco  # deferred: see the module docstring
 
     names = {int(v): k.removeprefix("mjJNT_").lower()
              for k, v in mujoco.mjtJoint.__members__.items()}  # fmt: skip

@@ -31,8 +31,10 @@ class PlantVehicle:
     coefficients than the vehicle's own, e.g. ``six.replace(k_torque=0.0)``)."""
 
     def __init__(self, p: ManoeuvreParams, engine: str = "python", hydrodynamics=None):
+        # deferred: MuJoCo (the plant) and the compiled engine's probe load only to fly, not
+        # to check a manoeuvre's parameters or list the manoeuvres
         from auv_mj import native
-        from auv_mj.plant import Plant  # MuJoCo is loaded only to fly
+        from auv_mj.plant import Plant
 
         if engine == "native" and native.problem() is not None:
             engine = "python"  # no compiled code here (the engine in the metrics says so)
@@ -76,7 +78,7 @@ class PlantVehicle:
 
 def vehicle_limits(name: str) -> tuple[float, float]:
     """(fin_max rad, rpm_max) of a registered 6-DOF vehicle, without loading MuJoCo."""
-    from auv_mj import vehicles
+    from auv_mj import vehicles  # deferred: the vehicle registry reads every vehicle.toml
 
     try:
         six = vehicles.get(name).hydrodynamics
