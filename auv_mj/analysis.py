@@ -53,7 +53,7 @@ import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -361,41 +361,35 @@ def resimulate_do(
 # the analysis
 
 
-def analyze(
-    scenario,
-    series: Mapping[str, np.ndarray],
-    *,
-    separation: float = SEPARATION,
-    windup_threshold: float = WINDUP,
-    fine: FineDO | None = None,
-) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The analysis of one CT run: (report, per-sample series).
+class Samples(NamedTuple):
+    """The per-sample quantities every bound reads, computed once from a run's logged
+    columns (arrays of n samples; (n, 2) for the vectors) and the CT parameters."""
 
-    ``series`` holds the logged columns (:data:`NEEDED`); ``scenario`` the resolved scenario
-    they came from. ``fine`` (:func:`resimulate_do`): the observer's error at every physics
-    step, for (17); without it (17) is estimated and checked on the logged samples, whose
-    secants can miss the fastest changes of Delta (with K1 = 50 the observer forgets in
-    20 ms, less than the 50 ms logging interval). The report is what ``analysis.json``
-    holds; the series are :data:`SIGNALS` plus ``t``.
-    """
-    check_ct(scenario, f"scenario {scenario.name}")
-    params: CTParams = scenario.controller_params()
+    t: np.ndarray
+    tau_c: np.ndarray  # the controller's tau_c (N, N m)
+    delta: np.ndarray  # the true Delta of eq. (2) in the earth frame (m/s^2)
+    e1: np.ndarray  # Delta_hat - Delta, eq. (16)
+    e1n: np.ndarray  # ||e1||
+    S: np.ndarray  # the sliding variable of eq. (18)
+    qs: np.ndarray  # sigma(tau_d) of eq. (23)
+    gte1: np.ndarray  # g^T e1
+    tau_max: np.ndarray  # (tau_u,max, tau_r,max)
+    params: CTParams
+
+
+def samples(scenario, series: Mapping[str, np.ndarray], params: CTParams) -> Samples:
+    """The :class:`Samples` of the logged ``series`` of a run of ``scenario``: S of eq. (18)
+    with the reference point of eq. (6), sigma(tau_d) of eq. (23) and g^T e1, sample by
+    sample (the reference re-sampled from the scenario's trajectory)."""
     t = np.asarray(series["t"], float)
     n = t.size
-    if n < 3:
-        raise InputError(f"analyze: {n} samples; at least 3 needed")
     meas = np.column_stack([series[k] for k in ("x", "y", "psi", "u", "v", "r")])
     tau_c = np.column_stack([series["tau_cu"], series["tau_cr"]])
     dhat = np.column_stack([series["dhat_x"], series["dhat_y"]])
     delta = np.column_stack([series["delta_x"], series["delta_y"]])
     m11, m33 = params.masses
-    ell, K1, K2, K3, mu = params.l, params.K1, params.K2, params.K3, params.mu
-    tau_max = np.array(params.tau_max)
-    dt = scenario.timestep
+    ell, K2 = params.l, params.K2
     trajectory = get_trajectory(scenario.table["trajectory"])
-    noise = bool(scenario.table["disturbance"]["noise"])
-
-    # per sample: S, sigma(tau_d) of (23), g^T e1
     S = np.empty((n, 2))
     qs = np.empty((n, 2))
     gte1 = np.empty((n, 2))
@@ -409,28 +403,22 @@ def analyze(
         qs[k] = quasi_steady_input(m, ref, (delta[k, 0], delta[k, 1]), params)
         c, s = tr.cos_psi, tr.sin_psi
         gte1[k] = ((e1[k, 0] * c + e1[k, 1] * s) / m11, ell * (-e1[k, 0] * s + e1[k, 1] * c) / m33)
-
-    report: dict[str, Any] = {
-        "scenario": scenario.name,
-        "controller": scenario.controller_name,
-        "samples": n,
-        "t_first": float(t[0]),
-        "t_last": float(t[-1]),
-        "log_interval": float(np.median(np.diff(t))),
-        "parameters": {
-            "l": ell, "K1": K1, "K2": K2, "K3": K3, "mu": mu,
-            "tau_u_max": float(tau_max[0]), "tau_r_max": float(tau_max[1]),
-            "m11": m11, "m33": m33, "timestep": dt, "noise": noise,
-        },
-        "settings": {"separation": separation, "windup": windup_threshold},
-    }  # fmt: skip
-    out: dict[str, np.ndarray] = {"t": t}
-
-    # ---- (17): the disturbance observer
     e1n = np.linalg.norm(e1, axis=1)
+    return Samples(t, tau_c, delta, e1, e1n, S, qs, gte1, np.array(params.tau_max), params)
+
+
+def do_bound_17(
+    s: Samples, scenario, fine: FineDO | None = None
+) -> tuple[dict[str, Any], np.ndarray]:
+    """(report entry, bound (17) at the logged samples): the observer's error ||e1|| against
+    ||e1(0)|| exp(-K1 t) + Delta_bar / K1 (eq. (17), chi_1 = 1), Delta_bar the largest secant
+    of Delta over the logged samples or, with ``fine``, over every physics step. Not
+    applicable with the held noise of eq. (40) (Assumption 2 fails) or with K1 dt >= 1."""
+    t, e1n, K1 = s.t, s.e1n, s.params.K1
+    dt = scenario.timestep
     if fine is None:
         ft, fe1n = t, e1n
-        secant = np.linalg.norm(np.diff(delta, axis=0), axis=1) / np.diff(t)
+        secant = np.linalg.norm(np.diff(s.delta, axis=0), axis=1) / np.diff(t)
         kbar = int(np.argmax(secant))
         delta_bar, delta_bar_at = float(secant[kbar]), float(t[kbar])
         how = "logged samples"
@@ -463,7 +451,7 @@ def analyze(
             "(m/s^3): the part of the sampled observer's error that (16) does not model"
         )
         do["ultimate_with_residual"] = (delta_bar + fine.residual / dt) / K1
-    if noise:
+    if bool(scenario.table["disturbance"]["noise"]):
         do.update(
             status="not_applicable",
             t=float(t[0]),
@@ -478,16 +466,22 @@ def analyze(
             reason=f"K1 dt = {K1 * dt:g} >= 1: the forward-Euler observer is not the "
             "contracting filter of (16)",
         )
-    report["do_bound_17"] = do
-    out["e1_norm"], out["bound_17"] = e1n, b17
+    return do, b17
 
-    # ---- (22): the fast subsystem's rate against the slow ones
-    rates = fast_rates(tau_c, params)
+
+def fast_subsystem_22(s: Samples, separation: float) -> tuple[dict[str, Any], np.ndarray]:
+    """(report entry, (n, 2) rates): the fast subsystem's contraction rate of eq. (22) against
+    the slow rates K3 (eq. (24)) and K2 (eq. (18)); the time scales separate where the rate
+    is at least ``separation`` K3."""
+    t, params = s.t, s.params
+    m11, m33 = params.masses
+    ell, K2, K3, mu = params.l, params.K2, params.K3, params.mu
+    rates = fast_rates(s.tau_c, params)
     rate = rates.min(axis=1)
     best = float(min(1.0 / m11**2, ell**2 / m33**2) / mu)  # sigma' = 1: unsaturated
     kmin = int(np.argmin(rate))
     sep = rate >= separation * K3
-    report["fast_subsystem_22"] = {
+    entry = {
         "chi2": 1.0,
         "rate_unsaturated": best,
         "rate_unsaturated_u": float(1.0 / (mu * m11**2)),
@@ -510,19 +504,23 @@ def analyze(
         else f"the fast rate is below {separation:g} K3: the time scales do not separate "
         f"(best case, sigma' = 1: {best:.3g} 1/s against K3 = {K3:g} 1/s)",
     }
-    out["rate_u"], out["rate_r"] = rates[:, 0], rates[:, 1]
-    out["tau_c_ratio_u"], out["tau_c_ratio_r"] = tau_c[:, 0] / tau_max[0], tau_c[:, 1] / tau_max[1]
+    return entry, rates
 
-    # ---- (23): the quasi-steady state and windup
+
+def quasi_steady_23(s: Samples) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+    """(report entry, tau_d (NaN where it does not exist), where it exists): the
+    quasi-steady state of eq. (23), tau_d = tau_max artanh(sigma(tau_d) / tau_max), which
+    exists only while both components of sigma(tau_d) lie inside the limits."""
+    t, qs, tau_max = s.t, s.qs, s.tau_max
     exists = np.all(np.abs(qs) < tau_max, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         tau_d = tau_max * np.arctanh(qs / tau_max)
     tau_d[~exists] = np.nan
     gone = intervals(t, ~exists)
-    report["quasi_steady_23"] = {
+    entry = {
         "exists_fraction": float(np.mean(exists)),
         "time_without": float(sum(b - a for a, b in gone)),
-        "intervals_without": [list(s) for s in gone[:20]],
+        "intervals_without": [list(span) for span in gone[:20]],
         "count_without": len(gone),
         "longest_without": float(max((b - a for a, b in gone), default=0.0)),
         "last_without_end": gone[-1][1] if gone else None,
@@ -531,71 +529,104 @@ def analyze(
         "status": "holds" if exists.all() else "not_applicable",
         "t": None if exists.all() else gone[0][0],
     }
-    report["windup"] = {
-        "u": windup(t, tau_c[:, 0], tau_max[0], windup_threshold),
-        "r": windup(t, tau_c[:, 1], tau_max[1], windup_threshold),
-    }
-    out["sigma_d_u"], out["sigma_d_r"] = qs[:, 0], qs[:, 1]
-    out["tau_d_u"], out["tau_d_r"] = tau_d[:, 0], tau_d[:, 1]
+    return entry, tau_d, exists
 
-    # ---- (31): tau_e on the final window where tau_d exists and tau_c is not wound up
-    tau_e = tau_c - tau_d
+
+class Window(NamedTuple):
+    """The final window [t0, t_end] of (31) and (35): where tau_d of eq. (23) exists and
+    tau_c is not wound up, and ||tau_e|| = ||tau_c - tau_d|| at every sample."""
+
+    start: int | None  # index of t0; None: no such window
+    tau_e_norm: np.ndarray
+    good: np.ndarray  # samples where tau_d exists and tau_c is not wound up
+
+
+def final_window(
+    s: Samples, tau_d: np.ndarray, exists: np.ndarray, windup_threshold: float
+) -> Window:
+    """The :class:`Window` of the bounds (31) and (35)."""
+    tau_e = s.tau_c - tau_d
     ten = np.linalg.norm(tau_e, axis=1)
-    good = exists & np.all(np.abs(tau_c) / tau_max <= windup_threshold, axis=1)
+    good = exists & np.all(np.abs(s.tau_c) / s.tau_max <= windup_threshold, axis=1)
+    return Window(_final_window(good), ten, good)
+
+
+def tau_e_bound_31(
+    s: Samples, tau_d: np.ndarray, b17: np.ndarray, win: Window, windup_threshold: float
+) -> tuple[dict[str, Any], np.ndarray]:
+    """(report entry, bound (31) on ||tau_e||, NaN outside the window): eq. (31) from t0 with
+    lambda2 the contraction rate of (28) on the segment from tau_d to tau_c, c1, c2, c3 of
+    (29) fitted to the run (:func:`_fit_c`) and v1 the sup of the bound (17) over the
+    window."""
+    t, params, tau_max = s.t, s.params, s.tau_max
+    m11, m33 = params.masses
+    ell, mu = params.l, params.mu
+    n = t.size
+    ten, good, window = win.tau_e_norm, win.good, win.start
     b31 = np.full(n, np.nan)
     te31: dict[str, Any] = {"chi2": 1.0}
-    window = _final_window(good)
     if window is None:
         te31.update(
             status="not_applicable",
             t=float(t[int(np.argmin(good))]) if not good.all() else None,
             reason="no final window where tau_d exists and tau_c is not wound up",
         )
-    else:
-        w = slice(window, n)
-        tw = t[w]
-        spw = np.minimum(sigma_prime(tau_c[w], tau_max), sigma_prime(tau_d[w], tau_max))
-        gtg = np.array([1.0 / m11**2, ell**2 / m33**2])
-        lam2 = float(np.min(np.min(gtg * spw, axis=1)))
-        td_dot = np.gradient(tau_d[w], tw, axis=0) if tw.size > 1 else np.zeros((1, 2))
-        p = np.linalg.norm(td_dot + gte1[w] / mu, axis=1)
-        v1 = float(np.max(b17[w]))
-        rate2 = lam2 / mu
-        c1, c2, c3, final = _fit_c(p, ten[w], e1n[w], rate2, v1)
-        eff = rate2 - c1
-        coef = rate2 / eff
-        b31[w] = coef * ten[window] * np.exp(-eff * (tw - tw[0])) + final
-        te31.update(_check(tw, ten[w], b31[w]))
-        te31.update(
-            t0=float(t[window]),
-            t0_why="start of the final interval where tau_d exists (23) and |tau_c| <= "
-            f"{windup_threshold:g} tau_max",
-            lambda2=lam2,
-            lambda2_over_mu=rate2,
-            c1=c1,
-            c2=c2,
-            c3=c3,
-            v1=v1,
-            ultimate=final,
-            tau_e_t0=float(ten[window]),
-            p_max=float(np.max(p)),
-            p_how="p = tau_d' + g^T e1 / mu, tau_d' by central differences of the logged "
-            "samples; (c1, c2, c3) >= 0 bound ||p|| at every sample of the window",
-        )
-        if window > 0:
-            te31["not_applicable_before"] = float(t[window])
-        if not good.all():  # from t = 0 the bound is not applicable
-            first = float(t[int(np.argmin(good))])
-            te31["from_start"] = {
-                "status": "not_applicable",
-                "t": first,
-                "reason": "tau_d does not exist or tau_c is wound up",
-            }
-    report["tau_e_bound_31"] = te31
-    out["tau_e_norm"], out["bound_31"] = ten, b31
+        return te31, b31
+    w = slice(window, n)
+    tw = t[w]
+    spw = np.minimum(sigma_prime(s.tau_c[w], tau_max), sigma_prime(tau_d[w], tau_max))
+    gtg = np.array([1.0 / m11**2, ell**2 / m33**2])
+    lam2 = float(np.min(np.min(gtg * spw, axis=1)))
+    td_dot = np.gradient(tau_d[w], tw, axis=0) if tw.size > 1 else np.zeros((1, 2))
+    p = np.linalg.norm(td_dot + s.gte1[w] / mu, axis=1)
+    v1 = float(np.max(b17[w]))
+    rate2 = lam2 / mu
+    c1, c2, c3, final = _fit_c(p, ten[w], s.e1n[w], rate2, v1)
+    eff = rate2 - c1
+    coef = rate2 / eff
+    b31[w] = coef * ten[window] * np.exp(-eff * (tw - tw[0])) + final
+    te31.update(_check(tw, ten[w], b31[w]))
+    te31.update(
+        t0=float(t[window]),
+        t0_why="start of the final interval where tau_d exists (23) and |tau_c| <= "
+        f"{windup_threshold:g} tau_max",
+        lambda2=lam2,
+        lambda2_over_mu=rate2,
+        c1=c1,
+        c2=c2,
+        c3=c3,
+        v1=v1,
+        ultimate=final,
+        tau_e_t0=float(ten[window]),
+        p_max=float(np.max(p)),
+        p_how="p = tau_d' + g^T e1 / mu, tau_d' by central differences of the logged "
+        "samples; (c1, c2, c3) >= 0 bound ||p|| at every sample of the window",
+    )
+    if window > 0:
+        te31["not_applicable_before"] = float(t[window])
+    if not good.all():  # from t = 0 the bound is not applicable
+        first = float(t[int(np.argmin(good))])
+        te31["from_start"] = {
+            "status": "not_applicable",
+            "t": first,
+            "reason": "tau_d does not exist or tau_c is wound up",
+        }
+    return te31, b31
 
-    # ---- (35): S against (L / K3) sup ||tau_e||
-    Sn = np.linalg.norm(S, axis=1)
+
+def s_bound_35(
+    s: Samples, win: Window, b31: np.ndarray, te31: Mapping[str, Any], dt: float
+) -> tuple[dict[str, Any], np.ndarray, np.ndarray, np.ndarray]:
+    """(report entry, ||S||, bound (35) with the measured ||tau_e||, bound (35) with (31) in
+    its place): ||S(t)|| <= ||S(t0)|| exp(-K3 (t - t0)) + (L / K3) sup ||tau_e|| (eq. (35),
+    chi_3 = 1, S' of the corrected (33), L = max(1/m11, l/m33) of eq. (34)) on the window
+    of (31); NaN outside it."""
+    t, params, tau_max, tau_c, qs = s.t, s.params, s.tau_max, s.tau_c, s.qs
+    m11, m33 = params.masses
+    ell, K3 = params.l, params.K3
+    n = t.size
+    ten, window = win.tau_e_norm, win.start
+    Sn = np.linalg.norm(s.S, axis=1)
     L = max(1.0 / m11, ell / m33)
     b35 = np.full(n, np.nan)
     b3531 = np.full(n, np.nan)
@@ -609,28 +640,101 @@ def analyze(
     gd = np.linalg.norm(dsig * np.array([1.0 / m11, ell / m33]), axis=1)
     if window is None:
         s35.update(status="not_applicable", t=te31.get("t"), reason=te31["reason"])
-    else:
-        w = slice(window, n)
-        tw = t[w]
-        run_sup = np.maximum.accumulate(ten[w])
-        b35[w] = Sn[window] * np.exp(-K3 * (tw - tw[0])) + L * run_sup / K3
-        b3531[w] = Sn[window] * np.exp(-K3 * (tw - tw[0])) + L * np.maximum.accumulate(b31[w]) / K3
-        s35.update(_check(tw, Sn[w], b35[w]))
-        s35["with_31"] = _check(tw, Sn[w], b3531[w])
-        with np.errstate(invalid="ignore", divide="ignore"):
-            lr = gd[w] / ten[w]
-        s35.update(
-            t0=float(t[window]),
-            L_run=float(np.nanmax(lr)) if np.isfinite(lr).any() else None,
-            L_how="L = max(1/m11, l/m33): sigma is 1-Lipschitz and g = R(psi) diag(1/m11, "
-            "l/m33); L_run = the largest ||g (sigma(tau_c) - sigma(tau_d))|| / ||tau_e|| seen",
+        return s35, Sn, b35, b3531
+    w = slice(window, n)
+    tw = t[w]
+    run_sup = np.maximum.accumulate(ten[w])
+    b35[w] = Sn[window] * np.exp(-K3 * (tw - tw[0])) + L * run_sup / K3
+    b3531[w] = Sn[window] * np.exp(-K3 * (tw - tw[0])) + L * np.maximum.accumulate(b31[w]) / K3
+    s35.update(_check(tw, Sn[w], b35[w]))
+    s35["with_31"] = _check(tw, Sn[w], b3531[w])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lr = gd[w] / ten[w]
+    s35.update(
+        t0=float(t[window]),
+        L_run=float(np.nanmax(lr)) if np.isfinite(lr).any() else None,
+        L_how="L = max(1/m11, l/m33): sigma is 1-Lipschitz and g = R(psi) diag(1/m11, "
+        "l/m33); L_run = the largest ||g (sigma(tau_c) - sigma(tau_d))|| / ||tau_e|| seen",
+    )
+    if K3 * dt >= 2.0:
+        s35["note"] = (
+            f"K3 dt = {K3 * dt:g} >= 2: sampled at the physics step, S' = -K3 S + w is "
+            "not a contraction (|1 - K3 dt| > 1); the continuous-time bound is checked "
+            "on the samples all the same"
         )
-        if K3 * dt >= 2.0:
-            s35["note"] = (
-                f"K3 dt = {K3 * dt:g} >= 2: sampled at the physics step, S' = -K3 S + w is "
-                "not a contraction (|1 - K3 dt| > 1); the continuous-time bound is checked "
-                "on the samples all the same"
-            )
+    return s35, Sn, b35, b3531
+
+
+def _header(scenario, s: Samples, separation: float, windup_threshold: float) -> dict[str, Any]:
+    """The report's first entries: what was analyzed, with which parameters and settings."""
+    params, t, tau_max = s.params, s.t, s.tau_max
+    m11, m33 = params.masses
+    return {
+        "scenario": scenario.name,
+        "controller": scenario.controller_name,
+        "samples": t.size,
+        "t_first": float(t[0]),
+        "t_last": float(t[-1]),
+        "log_interval": float(np.median(np.diff(t))),
+        "parameters": {
+            "l": params.l, "K1": params.K1, "K2": params.K2, "K3": params.K3, "mu": params.mu,
+            "tau_u_max": float(tau_max[0]), "tau_r_max": float(tau_max[1]),
+            "m11": m11, "m33": m33, "timestep": scenario.timestep,
+            "noise": bool(scenario.table["disturbance"]["noise"]),
+        },
+        "settings": {"separation": separation, "windup": windup_threshold},
+    }  # fmt: skip
+
+
+def analyze(
+    scenario,
+    series: Mapping[str, np.ndarray],
+    *,
+    separation: float = SEPARATION,
+    windup_threshold: float = WINDUP,
+    fine: FineDO | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The analysis of one CT run: (report, per-sample series).
+
+    ``series`` holds the logged columns (:data:`NEEDED`); ``scenario`` the resolved scenario
+    they came from. ``fine`` (:func:`resimulate_do`): the observer's error at every physics
+    step, for (17); without it (17) is estimated and checked on the logged samples, whose
+    secants can miss the fastest changes of Delta (with K1 = 50 the observer forgets in
+    20 ms, less than the 50 ms logging interval). The report is what ``analysis.json``
+    holds; the series are :data:`SIGNALS` plus ``t``. Each bound is its own function:
+    :func:`do_bound_17`, :func:`fast_subsystem_22`, :func:`quasi_steady_23` with
+    :func:`windup`, :func:`tau_e_bound_31` and :func:`s_bound_35`.
+    """
+    check_ct(scenario, f"scenario {scenario.name}")
+    params: CTParams = scenario.controller_params()
+    n = np.asarray(series["t"]).size
+    if n < 3:
+        raise InputError(f"analyze: {n} samples; at least 3 needed")
+    s = samples(scenario, series, params)
+    t, tau_c, tau_max = s.t, s.tau_c, s.tau_max
+    report = _header(scenario, s, separation, windup_threshold)
+    out: dict[str, np.ndarray] = {"t": t}
+
+    report["do_bound_17"], b17 = do_bound_17(s, scenario, fine)
+    out["e1_norm"], out["bound_17"] = s.e1n, b17
+
+    report["fast_subsystem_22"], rates = fast_subsystem_22(s, separation)
+    out["rate_u"], out["rate_r"] = rates[:, 0], rates[:, 1]
+    out["tau_c_ratio_u"], out["tau_c_ratio_r"] = tau_c[:, 0] / tau_max[0], tau_c[:, 1] / tau_max[1]
+
+    report["quasi_steady_23"], tau_d, exists = quasi_steady_23(s)
+    report["windup"] = {
+        "u": windup(t, tau_c[:, 0], tau_max[0], windup_threshold),
+        "r": windup(t, tau_c[:, 1], tau_max[1], windup_threshold),
+    }
+    out["sigma_d_u"], out["sigma_d_r"] = s.qs[:, 0], s.qs[:, 1]
+    out["tau_d_u"], out["tau_d_r"] = tau_d[:, 0], tau_d[:, 1]
+
+    win = final_window(s, tau_d, exists, windup_threshold)
+    report["tau_e_bound_31"], b31 = tau_e_bound_31(s, tau_d, b17, win, windup_threshold)
+    out["tau_e_norm"], out["bound_31"] = win.tau_e_norm, b31
+
+    s35, Sn, b35, b3531 = s_bound_35(s, win, b31, report["tau_e_bound_31"], scenario.timestep)
     report["S_bound_35"] = s35
     out["S_norm"], out["bound_35"], out["bound_35_31"] = Sn, b35, b3531
 

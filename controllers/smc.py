@@ -153,79 +153,115 @@ def _clamp(x: float, lim: float | None) -> float:
     return max(-lim, min(lim, x))
 
 
-def _evaluate(
-    meas: Sequence[float],
-    ref: Reference,
-    state: SMCState,
-    params: SMCParams,
-    tau_u_override: float | None = None,
-) -> SMCInfo:
+class _Guidance(NamedTuple):
+    """The guidance law at one instant: eq. (37)'s desired body velocities, their derivatives
+    of eq. (39), and the pieces of alpha' that Gamma differentiates again."""
+
+    ud: float  # u_d, m/s
+    vd: float  # v_d, m/s
+    ud_dot: float  # m/s^2
+    vd_dot: float  # m/s^2
+    tx: float  # tanh(kx x_e / lx)
+    ty: float  # tanh(ky y_e / ly)
+    sx: float  # sech^2(kx x_e / lx)
+    sy: float  # sech^2(ky y_e / ly)
+    g1: float  # gamma1 of eq. (38): d/dt lx tanh(kx x_e / lx), m/s^2
+    g2: float  # gamma2, m/s^2
+    xe_d: float  # x_e', m/s
+    ye_d: float  # y_e', m/s
+    xdot: float  # x' of eq. (1), m/s
+    ydot: float  # y', m/s
+
+
+def _guidance(meas: Sequence[float], ref: Reference, params: SMCParams) -> _Guidance:
+    """Eq. (37): alpha = eta_d' + l tanh(-k/l e), (u_d, v_d) = R^T alpha; eq. (39): their
+    derivatives through alpha' (gamma1, gamma2 of eq. (38): d/dt of lx tanh(kx xe / lx) =
+    kx xe' sech^2)."""
     x, y, psi, u, v, r = meas
-    p = params.vehicle
-    m11, m22, m33 = p.m11, p.m22, p.m33
     lx, ly, kx, ky = params.lx, params.ly, params.kx, params.ky
     c, s = math.cos(psi), math.sin(psi)
-    fu, fv, fr = f_uvr(u, v, r, p)  # eq. (3), nominal
-
-    # eq. (37): alpha = eta_d' + l tanh(-k/l e); (u_d, v_d) = R^T alpha
     xe, ye = x - ref.x, y - ref.y
     tx, ty = math.tanh(kx * xe / lx), math.tanh(ky * ye / ly)
     ax, ay = ref.x_dot - lx * tx, ref.y_dot - ly * ty
     ud, vd = c * ax + s * ay, -s * ax + c * ay
 
-    # gamma1, gamma2 of eq. (38): d/dt of lx tanh(kx xe / lx) = kx xe' sech^2
     xdot, ydot = u * c - v * s, u * s + v * c  # eq. (1)
     xe_d, ye_d = xdot - ref.x_dot, ydot - ref.y_dot
     sx, sy = 1.0 - tx * tx, 1.0 - ty * ty  # sech^2
     g1, g2 = kx * xe_d * sx, ky * ye_d * sy
     axd, ayd = ref.x_ddot - g1, ref.y_ddot - g2  # alpha'
 
-    # eq. (39)
-    ud_dot = r * vd + c * axd + s * ayd
+    ud_dot = r * vd + c * axd + s * ayd  # eq. (39)
     vd_dot = -r * ud - s * axd + c * ayd
+    return _Guidance(ud, vd, ud_dot, vd_dot, tx, ty, sx, sy, g1, g2, xe_d, ye_d, xdot, ydot)
 
-    # surge surface and law, eqs. (36), (38)
-    eu = u - ud
+
+def _surge_law(
+    u: float, fu: float, g: _Guidance, state: SMCState, params: SMCParams
+) -> tuple[float, float, float]:
+    """(e_u, S1, tau_u before the clamp): the surge surface of eq. (36) and its law, eq. (38)."""
+    eu = u - g.ud
     S1 = eu + params.lambda1 * state.int_eu
-    tau_u_raw = m11 * (
+    tau_u_raw = params.vehicle.m11 * (
         -fu
-        + ud_dot
+        + g.ud_dot
         - params.lambda1 * eu
         - params.k1 * S1
         - params.W1 * _sgn(S1, params.boundary_layer)
     )
-    if tau_u_override is None:
-        tau_u = _clamp(tau_u_raw, params.tau_u_max)
-    else:  # analysis only: the sway part sees this surge input instead
-        tau_u = tau_u_override
+    return eu, S1, tau_u_raw
 
-    # nominal accelerations the sway law needs (no disturbance)
-    u_dot = fu + tau_u / m11
-    v_dot = fv
 
-    # sway surface, eq. (36)
-    ev = v - vd
-    ev_dot = v_dot - vd_dot
-    S2 = ev_dot + params.lambda2 * ev + params.lambda3 * state.int_ev
-
-    # Gamma = v_d'' + r' u_d: needs x_e'', y_e'' (hence u') and x_d''', y_d'''
-    xddot = u_dot * c - v_dot * s - r * ydot
-    yddot = u_dot * s + v_dot * c + r * xdot
+def _gamma(
+    meas: Sequence[float],
+    u_dot: float,
+    v_dot: float,
+    ref: Reference,
+    g: _Guidance,
+    params: SMCParams,
+) -> float:
+    """Gamma = v_d'' + r' u_d of eq. (38) (v_d'' without its r' term): needs x_e'', y_e''
+    (hence the nominal u', v') and x_d''', y_d'''."""
+    psi, r = meas[2], meas[5]
+    lx, ly, kx, ky = params.lx, params.ly, params.kx, params.ky
+    c, s = math.cos(psi), math.sin(psi)
+    xddot = u_dot * c - v_dot * s - r * g.ydot
+    yddot = u_dot * s + v_dot * c + r * g.xdot
     xe_dd, ye_dd = xddot - ref.x_ddot, yddot - ref.y_ddot
-    g1_dot = kx * sx * (xe_dd - 2.0 * (kx / lx) * tx * xe_d * xe_d)
-    g2_dot = ky * sy * (ye_dd - 2.0 * (ky / ly) * ty * ye_d * ye_d)
-    gamma = (
+    g1_dot = kx * g.sx * (xe_dd - 2.0 * (kx / lx) * g.tx * g.xe_d * g.xe_d)
+    g2_dot = ky * g.sy * (ye_dd - 2.0 * (ky / ly) * g.ty * g.ye_d * g.ye_d)
+    return (
         -ref.x_dddot * s
         + ref.y_dddot * c
         - ref.x_ddot * r * c
         - ref.y_ddot * r * s
-        - ud_dot * r
-        + g1 * r * c
-        + g2 * r * s
+        - g.ud_dot * r
+        + g.g1 * r * c
+        + g.g2 * r * s
         + g1_dot * s
         - g2_dot * c
     )
 
+
+def _sway_law(
+    meas: Sequence[float],
+    fr: float,
+    u_dot: float,
+    v_dot: float,
+    ev: float,
+    ev_dot: float,
+    S2: float,
+    gamma: float,
+    ud: float,
+    params: SMCParams,
+) -> tuple[float, float, bool, float, float]:
+    """(tau_r before the clamp, b as used, b guarded, b unguarded, c2): the sway law of
+    eq. (38) on the surface S2 of eq. (36), with b = (u_d - (m11/m22) u) / m33 (|b| below
+    ``b_min`` replaced by ``b_min`` with b's sign), A = f_v' without its r' term, and
+    S2' = b tau_r + c2 on the nominal model."""
+    u, v, r = meas[3], meas[4], meas[5]
+    p = params.vehicle
+    m11, m22, m33 = p.m11, p.m22, p.m33
     # f_v' = A - (m11/m22) u r'   (d/dt |v| v = 2 |v| v')
     A = -(m11 / m22) * u_dot * r + (p.Y_v + 2.0 * p.Y_vv * abs(v)) * v_dot / m22
     b_raw = (ud - (m11 / m22) * u) / m33
@@ -248,24 +284,46 @@ def _evaluate(
         )
         / b
     )
+    return tau_r_raw, b, guarded, b_raw, c2
+
+
+def _evaluate(
+    meas: Sequence[float],
+    ref: Reference,
+    state: SMCState,
+    params: SMCParams,
+    tau_u_override: float | None = None,
+) -> SMCInfo:
+    """Every signal of the law at one instant (:class:`SMCInfo`): the guidance of eqs. (37),
+    (39), the surge law, then the sway surface of eq. (36) and its law, eq. (38), on the
+    nominal accelerations."""
+    u, v, r = meas[3], meas[4], meas[5]
+    fu, fv, fr = f_uvr(u, v, r, params.vehicle)  # eq. (3), nominal
+    g = _guidance(meas, ref, params)
+    eu, S1, tau_u_raw = _surge_law(u, fu, g, state, params)
+    if tau_u_override is None:
+        tau_u = _clamp(tau_u_raw, params.tau_u_max)
+    else:  # analysis only: the sway part sees this surge input instead
+        tau_u = tau_u_override
+
+    # nominal accelerations the sway law needs (no disturbance)
+    u_dot = fu + tau_u / params.vehicle.m11
+    v_dot = fv
+
+    # sway surface, eq. (36)
+    ev = v - g.vd
+    ev_dot = v_dot - g.vd_dot
+    S2 = ev_dot + params.lambda2 * ev + params.lambda3 * state.int_ev
+
+    gamma = _gamma(meas, u_dot, v_dot, ref, g, params)
+    tau_r_raw, b, guarded, b_raw, c2 = _sway_law(
+        meas, fr, u_dot, v_dot, ev, ev_dot, S2, gamma, g.ud, params
+    )
     tau_r = _clamp(tau_r_raw, params.tau_r_max)
     return SMCInfo(
-        S1,
-        S2,
-        eu,
-        ev,
-        ev_dot,
-        ud,
-        vd,
-        ud_dot,
-        vd_dot,
-        b,
-        guarded,
-        (tau_u_raw, tau_r_raw),
-        (tau_u, tau_r),
-        c2,
-        b_raw,
-    )
+        S1, S2, eu, ev, ev_dot, g.ud, g.vd, g.ud_dot, g.vd_dot, b, guarded,
+        (tau_u_raw, tau_r_raw), (tau_u, tau_r), c2, b_raw,
+    )  # fmt: skip
 
 
 def output(meas: Sequence[float], ref: Reference, state: SMCState, params: SMCParams) -> Vec2:
