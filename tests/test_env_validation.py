@@ -102,3 +102,21 @@ def test_a_refused_reset_leaves_the_env_as_it_was(options):
     env.reset()  # and the env resets as before
     assert env.status == "running" and env.t == 0.0
     env.close()
+
+
+def test_a_command_beyond_the_input_limit_is_refused_before_it_is_applied():
+    """Actuator limits so large that a full action exceeds the loop's input limit
+    (:data:`auv_mj.limits.INPUT_LIMIT`, which MuJoCo's actuation cannot take): the step that
+    would apply it is one ValueError naming the keys, nothing is stepped, and smaller
+    actions still step."""
+    from auv_mj.limits import INPUT_LIMIT
+
+    big = {"actuators.tau_u_max": 2 * INPUT_LIMIT, "actuators.tau_r_max": 30.0}
+    env = TrackingEnv(**SHORT, overrides=big)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"beyond the plant.s input limit .*actuators\.tau_u_max"):
+        env.step([1.0, 0.0])
+    assert env.t == 0.0 and env.status == "running"
+    env.step([1e-12, 0.0])
+    assert env.t > 0.0
+    env.close()

@@ -227,6 +227,73 @@ def test_ct_as_a_policy_reproduces_case1_metrics() -> None:
     assert env.episode_metrics() is info["metrics"]
 
 
+SCHEDULE = '''
+from dataclasses import dataclass
+
+from auv_mj.controllers import Controller
+
+FRACTIONS = ((0.5, 0.25), (1.5, -0.125), (-0.75, 1.0), (1.0, -1.5), (0.0, 0.375))
+"""(a_u, a_r), each held for HOLD steps: dyadic, so a * 30 and (a * 30) / 30 are exact; 1.5 is
+beyond the limits (the env clips it, the run's clamp cuts it to the same 30)"""
+HOLD = 40
+
+
+@dataclass(frozen=True)
+class P:
+    pass
+
+
+class Schedule(Controller):
+    kind = "schedule"
+    Params = P
+    signals = ()
+
+    def initial_state(self, params):
+        return 0
+
+    def step(self, meas, ref, state, params, dt):
+        return self.command(state), state + 1, None
+
+    def log(self, info, params, ctx):
+        return []
+
+    @staticmethod
+    def command(k):
+        a_u, a_r = FRACTIONS[(k // HOLD) % len(FRACTIONS)]
+        return a_u * 30.0, a_r * 30.0
+'''
+
+
+def test_the_env_steps_as_the_closed_loop_does_for_the_same_commands(tmp_path) -> None:
+    """A scenario whose controller plays a schedule of commands, run by the closed loop and
+    played into the env as actions: the per-step metrics (time above the limits, total
+    variation) and the metrics of the logged rows are the loop's, every one equal, through
+    commands at and beyond the limits."""
+    from auv_mj.scenario import load
+
+    (tmp_path / "schedule.py").write_text(SCHEDULE)
+    path = tmp_path / "schedule.toml"
+    path.write_text(
+        'name = "schedule"\nt_end = 3.0\n[controller]\nkind = "schedule.py:Schedule"\n'
+        '[actuators]\nclamp = true\n[simulation]\nengine = "python"\n'
+    )
+    scenario = load(path)
+    assert scenario.tau_max == (30.0, 30.0)
+    result = run(scenario)
+    command = scenario.controller().command
+    env = TrackingEnv(scenario, noise_seed="scenario", metrics=True)
+    env.reset(seed=0)
+    truncated, k = False, 0
+    while not truncated:
+        tau_u, tau_r = command(k)
+        *_, terminated, truncated, info = env.step(np.array([tau_u / 30.0, tau_r / 30.0]))
+        assert not terminated
+        k += 1
+    assert k == result.steps == 600
+    assert result.total_variation[0] > 0 and result.total_variation[1] > 0
+    assert _tracking(info["metrics"]) == _tracking(outputs.metrics(result))
+
+
 def test_another_controller_as_a_policy_is_clipped_to_the_limits() -> None:
     env = TrackingEnv("case1", t_end=5.0)
     policy = ControllerPolicy(env, "smc")

@@ -51,6 +51,7 @@ from gymnasium import spaces
 
 from auv_mj import disturbance_scaling, simulation
 from auv_mj.disturbances import NONE, Disturbance, PlanarDisturbance
+from auv_mj.loop_step import state_ok
 from auv_mj.plant import Plant
 from auv_mj.scenario import load
 from auv_mj.trajectories import get_trajectory
@@ -137,7 +138,7 @@ class FinsEnv(gym.Env):
         obs, error, ez = self._observe()
         s = self.plant.state6
         status = "running"
-        if not np.all(np.isfinite(obs)) or abs(s.u) + abs(s.v) + abs(s.r) >= simulation.SPEED_LIMIT:
+        if not (np.all(np.isfinite(obs)) and state_ok(s.u, s.v, s.r)):  # the loop's check
             status = "diverged"
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         elif error > self.max_error:

@@ -63,13 +63,15 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from auv_mj import callbacks, outputs
+from auv_mj import callbacks, loop_step, outputs
 from auv_mj.disturbances import Disturbance
 from auv_mj.envs import rendering
+from auv_mj.limits import INPUT_LIMIT
 from auv_mj.plant import Plant
+from auv_mj.results import RunResult
 from auv_mj.scenario import Scenario, ScenarioError, load_table, resolve, source_dir
-from auv_mj.signals import LOOP_SIGNALS, Schema, wrap_angle
-from auv_mj.simulation import BLOCK_ROWS, SPEED_LIMIT, RunResult, hydro_engine
+from auv_mj.signals import LOOP_SIGNALS, Schema
+from auv_mj.simulation import BLOCK_ROWS, hydro_engine
 from auv_mj.textio import suggest
 from auv_mj.trajectories import Reference, get_trajectory
 
@@ -239,6 +241,9 @@ def resolve_config(settings: Mapping[str, Any]) -> _Config:
         scenario, current, noise_seed, random_start, None if record is None else str(record)
     )
 
+
+_ACTION_BOX = (1.0, 1.0)
+"""The action space's bounds, (a_u, a_r) in [-1, 1]: an action is clamped to them."""
 
 MAX_PIXELS = 8192
 """Largest width or height of a rendered frame (MuJoCo's offscreen buffer grows to it)."""
@@ -489,62 +494,11 @@ class TrackingEnv(gym.Env):
             self._close_renderer()  # a renderer is bound to its model
             self.plant, self._plant_key = plant, key
         self.config = config
-        sc = config.scenario
-        rng = self.np_random
-        noise_seed = int(rng.integers(2**31)) if config.noise_seed is None else None
-        if config.noise_seed == "scenario":
-            noise_seed = sc.disturbance.seed
-        elif isinstance(config.noise_seed, int | np.integer):
-            noise_seed = int(config.noise_seed)
-        self.noise_seed = noise_seed
-        init = sc.table["initial"]
-        pose, velocity = list(init["pose"]), list(init["velocity"])
-        if config.random_start is not None:
-            spread = config.random_start
-            dx, dy = rng.uniform(-1.0, 1.0, 2) * spread["position"]
-            pose = [pose[0] + dx, pose[1] + dy, pose[2] + rng.uniform(-1, 1) * spread["heading"]]
-            velocity[0] += rng.uniform(-1.0, 1.0) * spread["surge"]
-        pose, velocity = [float(p) for p in pose], [float(v) for v in velocity]
-        self.initial = (tuple(pose), tuple(velocity))
-
-        self.dt = sc.timestep
-        self.n_steps = round(sc.t_end / self.dt)
-        self.log_every = sc.log_every
-        disturbance_params = dataclasses.replace(sc.disturbance, seed=noise_seed)
-        self.disturbance = Disturbance(disturbance_params, plant.params, sc.t_end)
-        plant.set_disturbance(self.disturbance)
-        plant.set_current(config.current)
-        plant.reset(pose, velocity)
-        self.trajectory = get_trajectory(sc.table["trajectory"])
-        self.tau_max = sc.tau_max
-        self.ell = sc.controller().reference_offset(sc.controller_params())
-        data = plant.data
-        self._bad_pos = data.warning[int(mujoco.mjtWarning.mjWARN_BADQPOS)]
-        self._bad_acc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-        self._warned = self._bad_pos.number + self._bad_acc.number
-
-        self.k = 0
-        self.t = 0.0
-        self.episode += 1
-        self.status = "running"
-        self._message = ""
-        self._prev_tau: tuple[float, float] | None = None
-        self._tv = [0.0, 0.0]
-        self._tau = (0.0, 0.0)
-        self._metrics = None
-        self._rows: list[list[float]] = []
-        self._summary = outputs.MetricsAccumulator() if self.keep_metrics else None
-        self._logging = self.keep_metrics or config.record is not None
-        if config.record is not None:
-            self._start_recording(config.record.replace("{episode}", str(self.episode)))
-        # the reference now and at the preview times: one sample per control period ahead
-        # (eta_d at physics step k is always sample(k dt), as the closed loop samples it)
-        period = self.action_repeat
-        self._preview_j = tuple(round(h / self.control_period) for h in self.preview)
-        horizon = max(self._preview_j, default=0)
-        sample = self.trajectory.sample
-        self._future = [sample(j * period * self.dt) for j in range(horizon + 1)]
-        self._head = 0
+        self.noise_seed = self._draw_noise_seed(config)
+        self.initial = self._draw_start(config)
+        self._start_plant(config.scenario)
+        self._start_log(config)
+        self._start_preview()
         meas = plant.state
         ref = self._future[0]
         self._meas, self._ref = meas, ref
@@ -553,42 +507,149 @@ class TrackingEnv(gym.Env):
         self._hold_callback()
         return obs, self._info()
 
+    def _draw_noise_seed(self, config: _Config) -> int | None:
+        """The episode's white-noise seed of eq. (40) (``noise_seed``: drawn from
+        ``np_random`` when None, the scenario's for ``"scenario"``, else the integer)."""
+        noise_seed = int(self.np_random.integers(2**31)) if config.noise_seed is None else None
+        if config.noise_seed == "scenario":
+            noise_seed = config.scenario.disturbance.seed
+        elif isinstance(config.noise_seed, int | np.integer):
+            noise_seed = int(config.noise_seed)
+        return noise_seed
+
+    def _draw_start(self, config: _Config) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(pose, velocity) the episode starts from: the scenario's initial state, moved by
+        the uniform offsets of ``random_start`` (drawn from ``np_random``) if any."""
+        rng = self.np_random
+        init = config.scenario.table["initial"]
+        pose, velocity = list(init["pose"]), list(init["velocity"])
+        if config.random_start is not None:
+            spread = config.random_start
+            dx, dy = rng.uniform(-1.0, 1.0, 2) * spread["position"]
+            pose = [pose[0] + dx, pose[1] + dy, pose[2] + rng.uniform(-1, 1) * spread["heading"]]
+            velocity[0] += rng.uniform(-1.0, 1.0) * spread["surge"]
+        return tuple(float(p) for p in pose), tuple(float(v) for v in velocity)
+
+    def _start_plant(self, sc: Scenario) -> None:
+        """The plant at the episode's start (:attr:`initial`) with its disturbance (eq. (40),
+        seeded with :attr:`noise_seed`) and current; the trajectory, the limits, the
+        reference offset of eq. (6) and MuJoCo's warning counters the divergence check
+        reads."""
+        plant = self.plant
+        self.dt = sc.timestep
+        self.n_steps = round(sc.t_end / self.dt)
+        self.log_every = sc.log_every
+        disturbance_params = dataclasses.replace(sc.disturbance, seed=self.noise_seed)
+        self.disturbance = Disturbance(disturbance_params, plant.params, sc.t_end)
+        plant.set_disturbance(self.disturbance)
+        plant.set_current(self.config.current)
+        pose, velocity = self.initial
+        plant.reset(list(pose), list(velocity))
+        self.trajectory = get_trajectory(sc.table["trajectory"])
+        self.tau_max = sc.tau_max
+        self.ell = sc.controller().reference_offset(sc.controller_params())
+        data = plant.data
+        self._bad_pos = data.warning[int(mujoco.mjtWarning.mjWARN_BADQPOS)]
+        self._bad_acc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._warned = self._bad_pos.number + self._bad_acc.number
+
+    def _start_log(self, config: _Config) -> None:
+        """The episode's counters, per-step metrics and log (and its recording, if any)."""
+        self.k = 0
+        self.t = 0.0
+        self.episode += 1
+        self.status = "running"
+        self._message = ""
+        self._acc = loop_step.StepMetrics()
+        self._tau = (0.0, 0.0)
+        self._metrics = None
+        self._rows: list[tuple[float, ...]] = []
+        self._summary = outputs.MetricsAccumulator() if self.keep_metrics else None
+        self._logging = self.keep_metrics or config.record is not None
+        if config.record is not None:
+            self._start_recording(config.record.replace("{episode}", str(self.episode)))
+
+    def _start_preview(self) -> None:
+        """The reference now and at the preview times: one sample per control period ahead
+        (eta_d at physics step k is always sample(k dt), as the closed loop samples it), in
+        a ring buffer whose head is now."""
+        period = self.action_repeat
+        self._preview_j = tuple(round(h / self.control_period) for h in self.preview)
+        horizon = max(self._preview_j, default=0)
+        sample = self.trajectory.sample
+        self._future = [sample(j * period * self.dt) for j in range(horizon + 1)]
+        self._head = 0
+
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.status != "running":
             raise RuntimeError(
                 f"step() after the episode ended ({self.status}) or before reset(): call reset()"
             )
         a_u, a_r = _action(action)
-        a_u = min(max(a_u, -1.0), 1.0)
-        a_r = min(max(a_r, -1.0), 1.0)
+        a_u, a_r = loop_step.clamp(a_u, a_r, _ACTION_BOX)
         u_max, r_max = self.tau_max
         tau_u, tau_r = a_u * u_max, a_r * r_max
+        if not loop_step.command_ok(tau_u, tau_r):  # only with limits beyond the input limit
+            raise ValueError(
+                f"the action scaled to the actuators' limits, (tau_u, tau_r) = ({tau_u:g}, "
+                f"{tau_r:g}), is beyond the plant's input limit {INPUT_LIMIT:g}: lower "
+                "actuators.tau_u_max and actuators.tau_r_max"
+            )
+        self._physics(tau_u, tau_r)
+        meas, ref = self.plant.state, self._advance_preview()
+        self._meas, self._ref = meas, ref
+        if self.render_mode is not None:
+            self._trail.add(meas[0], meas[1])
+        obs, eta_e1, cos_e, finite = self._observe(meas, ref)
+        inv_scale, half_heading, half_effort = self._weights
+        reward = (
+            math.exp(-eta_e1 * inv_scale)
+            - half_heading * (1.0 - cos_e)
+            - half_effort * (a_u * a_u + a_r * a_r)
+        )
+        terminated = truncated = False
+        code = self._state_code(meas, finite)
+        if code != loop_step.CONTINUE:
+            terminated, self.status = True, "diverged"
+            self._message = self._divergence_message(meas, code)
+            obs = np.nan_to_num(obs)
+            reward = 0.0 if not math.isfinite(reward) else reward
+        elif not eta_e1 <= self.max_error:
+            terminated, self.status = True, "lost"
+            self._message = (
+                f"tracking lost at t = {self.t:.3f} s: eta_e1 = {eta_e1:.3g} m > max_error = "
+                f"{self.max_error:g} m"
+            )
+        elif self.k >= self.n_steps:
+            truncated, self.status = True, "ok"
+        info = self._info()
+        if terminated or truncated:
+            self._finish_episode(info)
+        return obs, reward, terminated, truncated, info
+
+    def _physics(self, tau_u: float, tau_r: float) -> None:
+        """The env step's ``action_repeat`` physics steps with (tau_u, tau_r) held, each as
+        the closed loop's (:func:`auv_mj.simulation.run`): the disturbance's noise latched,
+        the per-step metrics accumulated (:func:`auv_mj.loop_step.accumulate`), a log row
+        every ``log_every``-th step (:func:`auv_mj.loop_step.loop_row`), then ``mj_step``."""
         plant = self.plant
         model, data = plant.model, plant.data
         ctrl = data.ctrl
         ctrl[0] = tau_u
         ctrl[1] = tau_r
         self._tau = (tau_u, tau_r)
-        # per-step metrics of the closed loop: total variation (the time above the limits
-        # is zero, the action being clipped)
-        prev = self._prev_tau
-        if prev is not None:
-            tv = self._tv
-            tv[0] += abs(tau_u - prev[0])
-            tv[1] += abs(tau_r - prev[1])
-        self._prev_tau = (tau_u, tau_r)
-        repeat = self.action_repeat
-
         dt, k, hold, mj_step = self.dt, self.k, self.disturbance.hold, mujoco.mj_step
+        acc, caps, accumulate = self._acc, self.tau_max, loop_step.accumulate
         meas, ref = self._meas, self._ref
         if not callbacks.installed():  # e.g. removed by someone's set_mjcb_control(None)
             callbacks.ensure_installed()
         try:
-            for i in range(repeat):
+            for i in range(self.action_repeat):
                 t = k * dt
                 if i:
                     meas = None  # read only where a row is logged
                 hold(t)
+                acc = accumulate(acc, tau_u, tau_r, caps)
                 if self._logging and k % self.log_every == 0:
                     if meas is None:
                         meas, ref = plant.state, self.trajectory.sample(t)
@@ -600,49 +661,37 @@ class TrackingEnv(gym.Env):
             self._release_callback()
             self._end_recording("error")
             raise
+        finally:
+            self._acc = acc
         self.k = k
-        self.t = t = k * dt
-        meas = plant.state
+        self.t = k * dt
+
+    def _advance_preview(self) -> Reference:
+        """The preview ring buffer one control period on (its new far end sampled); returns
+        the reference now, sample(k dt)."""
         future, head = self._future, self._head
         n_future = len(future)
-        future[head] = self.trajectory.sample((k + (n_future - 1) * repeat) * dt)
+        far = self.k + (n_future - 1) * self.action_repeat  # the physics step sampled
+        future[head] = self.trajectory.sample(far * self.dt)
         self._head = head = head + 1 if head + 1 < n_future else 0
-        ref = future[head]  # sample(k dt)
-        self._meas, self._ref = meas, ref
-        if self.render_mode is not None:
-            self._trail.add(meas[0], meas[1])
-        obs, eta_e1, cos_e, finite = self._observe(meas, ref)
+        return future[head]
 
-        inv_scale, half_heading, half_effort = self._weights
-        reward = (
-            math.exp(-eta_e1 * inv_scale)
-            - half_heading * (1.0 - cos_e)
-            - half_effort * (a_u * a_u + a_r * a_r)
-        )
-        terminated = truncated = False
+    def _state_code(self, meas, finite: bool) -> int:
+        """:data:`auv_mj.loop_step.RESET` when MuJoCo reset an unstable state during the
+        step, :data:`~auv_mj.loop_step.DIVERGED` when the state ran away or is not finite
+        (:func:`auv_mj.loop_step.state_ok`), else :data:`~auv_mj.loop_step.CONTINUE`."""
+        if self._bad_pos.number + self._bad_acc.number != self._warned:
+            return loop_step.RESET
         u, v, r = meas[3:]
-        reset = self._bad_pos.number + self._bad_acc.number != self._warned
-        if not (abs(u) + abs(v) + abs(r) < SPEED_LIMIT) or reset or not finite:
-            terminated, self.status = True, "diverged"
-            self._message = (
-                f"the state diverged at t = {t:.3f} s (u, v, r = {u:.3g}, {v:.3g}, {r:.3g})"
-            )
-            if reset:
-                self._message += " (MuJoCo reset an unstable state)"
-            obs = np.nan_to_num(obs)
-            reward = 0.0 if not math.isfinite(reward) else reward
-        elif not eta_e1 <= self.max_error:
-            terminated, self.status = True, "lost"
-            self._message = (
-                f"tracking lost at t = {t:.3f} s: eta_e1 = {eta_e1:.3g} m > max_error = "
-                f"{self.max_error:g} m"
-            )
-        elif k >= self.n_steps:
-            truncated, self.status = True, "ok"
-        info = self._info()
-        if terminated or truncated:
-            self._finish_episode(info)
-        return obs, reward, terminated, truncated, info
+        ok = loop_step.state_ok(u, v, r) and finite
+        return loop_step.CONTINUE if ok else loop_step.DIVERGED
+
+    def _divergence_message(self, meas, code: int) -> str:
+        u, v, r = meas[3:]
+        message = f"the state diverged at t = {self.t:.3f} s (u, v, r = {u:.3g}, {v:.3g}, {r:.3g})"
+        if code == loop_step.RESET:
+            message += " (MuJoCo reset an unstable state)"
+        return message
 
     def _observe(self, meas, ref: Reference) -> tuple[np.ndarray, float, float, bool]:
         """(observation, eta_e1, cos psi_e, state finite) at state ``meas``, reference ``ref``."""
@@ -681,18 +730,10 @@ class TrackingEnv(gym.Env):
 
     # --- episode log: metrics and recording ------------------------------------------------
     def _log_row(self, t: float, meas, ref: Reference, tau_u: float, tau_r: float) -> None:
-        """One row of the closed loop's :data:`auv_mj.signals.LOOP_SIGNALS`."""
-        x, y, psi, u, v, r = meas
-        c, s = math.cos(psi), math.sin(psi)
-        ell = self.ell
-        x_r, y_r = x + ell * c, y + ell * s
-        psi_d = ref.psi_d
-        d1, d2, d3 = self.disturbance(t, (u, v, r))
-        self._rows.append([
-            t, x, y, psi, u, v, r, ref.x, ref.y, psi_d, x_r, y_r, tau_u, tau_r,
-            math.hypot(x - ref.x, y - ref.y), math.hypot(x_r - ref.x, y_r - ref.y),
-            wrap_angle(psi - psi_d), d1, d2, d3,
-        ])  # fmt: skip
+        """One row of the closed loop's :data:`auv_mj.signals.LOOP_SIGNALS`
+        (:func:`auv_mj.loop_step.loop_row`)."""
+        tau_d = self.disturbance(t, meas[3:])
+        self._rows.append(loop_step.loop_row(t, meas, ref, self.ell, tau_u, tau_r, tau_d))
         if len(self._rows) == BLOCK_ROWS:
             self._flush_rows()
 
@@ -714,6 +755,7 @@ class TrackingEnv(gym.Env):
         return self._metrics
 
     def _compute_metrics(self) -> dict:
+        acc = self._acc
         result = RunResult(
             scenario=self.config.scenario,
             columns=None,
@@ -721,8 +763,8 @@ class TrackingEnv(gym.Env):
             status=self.status,
             message=self._message,
             wall_time=0.0,
-            limit_time=(0.0, 0.0),  # the action is clipped to the limits
-            total_variation=(self._tv[0], self._tv[1]),
+            limit_time=(acc.over_u * self.dt, acc.over_r * self.dt),
+            total_variation=(acc.tv_u, acc.tv_r),
             summary=self._summary if self._summary is not None else outputs.MetricsAccumulator(),
         )
         out = outputs.metrics(result)
