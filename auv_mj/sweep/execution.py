@@ -297,36 +297,16 @@ def sweep(
 
 
 def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force, pool) -> int:
-    foreign = outdir.foreign(out, OUTPUT_NAMES)
-    if foreign and not force:
-        raise InputError(
-            f"output folder {out} holds files of a sweep's output names that no auv-mj sweep "
-            f"wrote ({', '.join(foreign)}); pass --force to overwrite them or --out to choose "
-            "another folder"
-        )
-    own.files = [f for f in own.previous if (out / f).exists()]  # a resumed sweep keeps them
-    own.plan(*(out / n for n in OUTPUT_NAMES))
-    if spec.text:
-        write_atomic(out / "spec.toml", spec.text)
+    """:func:`sweep` in the folder ``out`` it owns (``own``): what the journal lacks is run,
+    then the tables and the report are written; returns the exit status."""
+    _claim_outputs(spec, out, own, force)
     journal_path = out / JOURNAL
     results = read_journal(journal_path)
     unique: dict[str, Run] = {}
     for r in runs:
         unique.setdefault(r.run_id, r)
     todo = [r for rid, r in unique.items() if rid not in results]
-    stale = sum(
-        results[rid].get("code_version") != worker.code_version()
-        for rid in unique
-        if rid in results
-    )
-    if stale:
-        print(
-            f"sweep {spec.name}: warning: {stale} finished rows were computed by other (or "
-            "unrecorded) code "
-            f"(column code_version, now {worker.code_version()}); they are kept. Delete "
-            f"{journal_path} to recompute everything.",
-            file=sys.stderr,
-        )
+    _warn_stale(spec, unique, results, journal_path)
     axis_keys = list(dict.fromkeys(a.key for g in spec.groups for a in g.axes))
 
     def rebuild() -> list[dict]:
@@ -346,34 +326,12 @@ def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force,
     lost: list[str] = []
     interrupted = False
     if todo:
-        n = (os.cpu_count() or 1) if workers is None else workers
-        n = min(n, len(todo))
-        journal = Journal(journal_path)
-        last_rebuild = [time.perf_counter()]
-
-        def on_row(row: dict) -> None:
-            journal.append(row)
-            results[row["run_id"]] = row
-            progress.done += 1
-            progress.failed += row.get("status") != "ok"
-            progress.update()
-            if time.perf_counter() - last_rebuild[0] > 10.0:
-                rebuild()
-                last_rebuild[0] = time.perf_counter()
-
-        threads = scheduler is None and n > 0 and pool != "processes"
-        threads = threads and (pool == "threads" or on_threads(todo))
-        if not quiet and scheduler is None and n > 0:
-            how = "threads (compiled loop)" if threads else "processes"
-            print(f"sweep {spec.name}: {n} worker {how}", file=sys.stderr)
-        progress.update(force=True)
         try:
-            with _stop_flag() as flag, _executor(n, scheduler, threads) as (executor, window):
-                lost = _run_all(todo, executor, window, on_row, flag)
-                interrupted = bool(flag[0])
+            lost, interrupted = _run_todo(
+                spec, todo, results, progress, rebuild, journal_path, workers, scheduler,
+                quiet, pool,
+            )  # fmt: skip
         finally:
-            journal.close()
-            progress.finish()
             rows = rebuild()
     else:
         rows = rebuild()
@@ -391,3 +349,74 @@ def _sweep_into(spec, out, own, runs, workers, scheduler, quiet, figures, force,
     if lost or missing:
         return EXIT_INCOMPLETE
     return EXIT_OK
+
+
+def _claim_outputs(spec: Spec, out: Path, own, force: bool) -> None:
+    """Refuse a folder holding files of the sweep's output names that no sweep wrote (unless
+    ``force``), record what a resumed sweep keeps and plans in the manifest, and write the
+    spec beside the results."""
+    foreign = outdir.foreign(out, OUTPUT_NAMES)
+    if foreign and not force:
+        raise InputError(
+            f"output folder {out} holds files of a sweep's output names that no auv-mj sweep "
+            f"wrote ({', '.join(foreign)}); pass --force to overwrite them or --out to choose "
+            "another folder"
+        )
+    own.files = [f for f in own.previous if (out / f).exists()]  # a resumed sweep keeps them
+    own.plan(*(out / n for n in OUTPUT_NAMES))
+    if spec.text:
+        write_atomic(out / "spec.toml", spec.text)
+
+
+def _warn_stale(spec: Spec, unique: dict[str, Run], results: dict, journal_path: Path) -> None:
+    """One warning on stderr when finished rows of the journal were computed by other code
+    than this (their ``code_version``)."""
+    stale = sum(
+        results[rid].get("code_version") != worker.code_version()
+        for rid in unique
+        if rid in results
+    )
+    if stale:
+        print(
+            f"sweep {spec.name}: warning: {stale} finished rows were computed by other (or "
+            "unrecorded) code "
+            f"(column code_version, now {worker.code_version()}); they are kept. Delete "
+            f"{journal_path} to recompute everything.",
+            file=sys.stderr,
+        )
+
+
+def _run_todo(
+    spec, todo, results, progress, rebuild, journal_path, workers, scheduler, quiet, pool
+) -> tuple[list[str], bool]:
+    """Run ``todo`` on the chosen workers, each finished row journalled, counted and (every
+    10 s) the tables rebuilt; returns (the ids lost, whether a signal interrupted it)."""
+    n = (os.cpu_count() or 1) if workers is None else workers
+    n = min(n, len(todo))
+    journal = Journal(journal_path)
+    last_rebuild = [time.perf_counter()]
+
+    def on_row(row: dict) -> None:
+        journal.append(row)
+        results[row["run_id"]] = row
+        progress.done += 1
+        progress.failed += row.get("status") != "ok"
+        progress.update()
+        if time.perf_counter() - last_rebuild[0] > 10.0:
+            rebuild()
+            last_rebuild[0] = time.perf_counter()
+
+    threads = scheduler is None and n > 0 and pool != "processes"
+    threads = threads and (pool == "threads" or on_threads(todo))
+    if not quiet and scheduler is None and n > 0:
+        how = "threads (compiled loop)" if threads else "processes"
+        print(f"sweep {spec.name}: {n} worker {how}", file=sys.stderr)
+    progress.update(force=True)
+    try:
+        with _stop_flag() as flag, _executor(n, scheduler, threads) as (executor, window):
+            lost = _run_all(todo, executor, window, on_row, flag)
+            interrupted = bool(flag[0])
+    finally:
+        journal.close()
+        progress.finish()
+    return lost, interrupted

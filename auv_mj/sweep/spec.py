@@ -164,10 +164,23 @@ _AXIS_COMMON = ("key", "relative", "label", "scale")
 
 
 def _parse_axis(t: Any, where: str) -> Axis:
+    """The :class:`Axis` of the spec table ``t`` at ``where``: its kind, the keys every kind
+    shares, then its values (:data:`_AXIS_VALUES`), none repeated."""
     if not isinstance(t, Mapping):
         raise SpecError(f"'{where}' must be a table (key = ..., values = [...] or a grid)")
     allowed = _AXIS_COMMON + tuple(k for ks in _AXIS_FIELDS.values() for k in ks)
     _check_keys(t, allowed, where)
+    kind = _axis_kind(t, where)
+    key, relative, label, scale = _axis_common(t, where, kind)
+    values, scale = _AXIS_VALUES[kind](t, where, scale)
+    if len(set(map(repr, values))) != len(values):
+        raise SpecError(f"'{where}' has repeated values: {list(values)}")
+    return Axis(key, values, kind, scale, relative, label, where)
+
+
+def _axis_kind(t: Mapping, where: str) -> str:
+    """The kind of the axis table ``t`` (one of :data:`AXIS_KINDS`, told by its marker key),
+    refusing the keys of the other kinds."""
     marker = {"values": "values", "grid": "start", "random": "samples", "seeds": "seeds"}
     kinds = [kind for kind, k in marker.items() if k in t]
     if len(kinds) != 1:
@@ -181,6 +194,11 @@ def _parse_axis(t: Any, where: str) -> Axis:
             for k in keys:
                 if k in t and k not in _AXIS_FIELDS[kind]:
                     raise SpecError(f"'{where}.{k}' does not belong to a {kind} axis")
+    return kind
+
+
+def _axis_common(t: Mapping, where: str, kind: str) -> tuple[str, bool, str, str]:
+    """(key, relative, label, scale) of an axis table: what every kind shares."""
     if "key" in t:
         key = _string(t["key"], f"{where}.key")
     elif kind == "seeds":
@@ -196,62 +214,81 @@ def _parse_axis(t: Any, where: str) -> Axis:
     scale = t.get("scale", "linear")
     if scale not in ("linear", "log"):
         raise SpecError(f"'{where}.scale' must be 'linear' or 'log', got {scale!r}")
-    if kind == "values":
-        values = t["values"]
-        if not isinstance(values, list) or not values:
-            raise SpecError(f"'{where}.values' must be a non-empty list, got {values!r}")
-        if len(values) > MAX_AXIS_VALUES:
-            raise SpecError(f"'{where}.values': {len(values)} values, at most {MAX_AXIS_VALUES}")
-        values = tuple(values)
-    elif kind == "grid":
-        for k in ("stop", "num"):
-            if k not in t:
-                raise SpecError(f"'{where}.{k}' is missing (a grid needs start, stop and num)")
-        start = _number(t["start"], f"{where}.start")
-        stop = _number(t["stop"], f"{where}.stop")
-        num = _count(t["num"], f"{where}.num")
-        if scale == "linear":
-            grid = np.linspace(start, stop, num)
-        else:
-            if not (start > 0 and stop > 0):
-                raise SpecError(f"'{where}': a log grid needs start and stop > 0")
-            grid = np.geomspace(start, stop, num)
-        values = tuple(_round(v) for v in grid)
-    elif kind == "random":
-        for k in ("low", "high"):
-            if k not in t:
-                raise SpecError(f"'{where}.{k}' is missing (random samples need low and high)")
-        n = _count(t["samples"], f"{where}.samples")
-        low = _number(t["low"], f"{where}.low")
-        high = _number(t["high"], f"{where}.high")
-        if not high > low:
-            raise SpecError(f"'{where}': 'high' ({high}) must be > 'low' ({low})")
-        seed = t.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise SpecError(f"'{where}.seed' must be an integer >= 0, got {seed!r}")
-        rng = np.random.default_rng(seed)
-        dist = t.get("distribution", "uniform")
-        if dist == "uniform":
-            draws = rng.uniform(low, high, n)
-        elif dist == "log-uniform":
-            if not low > 0:
-                raise SpecError(f"'{where}': log-uniform samples need low > 0")
-            draws = np.exp(rng.uniform(math.log(low), math.log(high), n))
-            scale = "log"
-        else:
-            raise SpecError(
-                f"'{where}.distribution' must be 'uniform' or 'log-uniform', got {dist!r}"
-            )
-        values = tuple(float(v) for v in draws)
-    else:  # seeds
-        n = _count(t["seeds"], f"{where}.seeds")
-        first = t.get("first", 1)
-        if isinstance(first, bool) or not isinstance(first, int):
-            raise SpecError(f"'{where}.first' must be an integer, got {first!r}")
-        values = tuple(range(first, first + n))
-    if len(set(map(repr, values))) != len(values):
-        raise SpecError(f"'{where}' has repeated values: {list(values)}")
-    return Axis(key, values, kind, scale, relative, label, where)
+    return key, relative, label, scale
+
+
+def _listed_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
+    """(values, scale) of a ``values`` axis: the list as given."""
+    values = t["values"]
+    if not isinstance(values, list) or not values:
+        raise SpecError(f"'{where}.values' must be a non-empty list, got {values!r}")
+    if len(values) > MAX_AXIS_VALUES:
+        raise SpecError(f"'{where}.values': {len(values)} values, at most {MAX_AXIS_VALUES}")
+    return tuple(values), scale
+
+
+def _grid_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
+    """(values, scale) of a grid axis: ``num`` points from ``start`` to ``stop``, evenly
+    spaced on the axis' scale."""
+    for k in ("stop", "num"):
+        if k not in t:
+            raise SpecError(f"'{where}.{k}' is missing (a grid needs start, stop and num)")
+    start = _number(t["start"], f"{where}.start")
+    stop = _number(t["stop"], f"{where}.stop")
+    num = _count(t["num"], f"{where}.num")
+    if scale == "linear":
+        grid = np.linspace(start, stop, num)
+    else:
+        if not (start > 0 and stop > 0):
+            raise SpecError(f"'{where}': a log grid needs start and stop > 0")
+        grid = np.geomspace(start, stop, num)
+    return tuple(_round(v) for v in grid), scale
+
+
+def _random_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
+    """(values, scale) of a random axis: ``samples`` draws between ``low`` and ``high`` from
+    ``seed``, uniform or log-uniform (which makes the scale ``log``)."""
+    for k in ("low", "high"):
+        if k not in t:
+            raise SpecError(f"'{where}.{k}' is missing (random samples need low and high)")
+    n = _count(t["samples"], f"{where}.samples")
+    low = _number(t["low"], f"{where}.low")
+    high = _number(t["high"], f"{where}.high")
+    if not high > low:
+        raise SpecError(f"'{where}': 'high' ({high}) must be > 'low' ({low})")
+    seed = t.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpecError(f"'{where}.seed' must be an integer >= 0, got {seed!r}")
+    rng = np.random.default_rng(seed)
+    dist = t.get("distribution", "uniform")
+    if dist == "uniform":
+        draws = rng.uniform(low, high, n)
+    elif dist == "log-uniform":
+        if not low > 0:
+            raise SpecError(f"'{where}': log-uniform samples need low > 0")
+        draws = np.exp(rng.uniform(math.log(low), math.log(high), n))
+        scale = "log"
+    else:
+        raise SpecError(f"'{where}.distribution' must be 'uniform' or 'log-uniform', got {dist!r}")
+    return tuple(float(v) for v in draws), scale
+
+
+def _seed_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
+    """(values, scale) of a seeds axis: ``seeds`` consecutive integers from ``first``."""
+    n = _count(t["seeds"], f"{where}.seeds")
+    first = t.get("first", 1)
+    if isinstance(first, bool) or not isinstance(first, int):
+        raise SpecError(f"'{where}.first' must be an integer, got {first!r}")
+    return tuple(range(first, first + n)), scale
+
+
+_AXIS_VALUES = {
+    "values": _listed_values,
+    "grid": _grid_values,
+    "random": _random_values,
+    "seeds": _seed_values,
+}
+"""An axis kind's values from its table: (table, where, scale) -> (values, scale)."""
 
 
 def _flatten_set(t: Any, where: str, prefix: str = "") -> list[tuple[str, Any]]:
