@@ -218,43 +218,69 @@ def summary(result: manoeuvres.Result, out: Path) -> str:
 
 
 def figure(result: manoeuvres.Result, path: Path) -> None:
-    """The manoeuvre's figure: the path (east right, north up) with the metrics, heading
-    change and rudder against time, depth, pitch and roll against time; written to
-    ``path`` through its temporary name."""
+    """The manoeuvre's figure: the path (east right, north up) with the metrics
+    (:func:`_path_panel`), heading change and rudder against time (:func:`_heading_panel`),
+    depth, pitch and roll against time (:func:`_vertical_panel`); written to ``path``
+    through its temporary name."""
     import matplotlib
 
     matplotlib.use("Agg")  # files only, never a display
     import matplotlib.pyplot as plt
 
-    s, m, p = result.series, result.metrics, result.params
-    t = s["t"]
-    after = t >= 0
-    k0 = int(np.argmax(after)) if after.any() else 0
-    heading = np.degrees(np.unwrap(s["psi"]) - np.unwrap(s["psi"])[k0])
     fig = plt.figure(figsize=(12, 7.5), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1))
     ax_path = fig.add_subplot(grid[:, 0])
     ax_head = fig.add_subplot(grid[0, 1])
     ax_vert = fig.add_subplot(grid[1, 1], sharex=ax_head)
+    _path_panel(ax_path, result)
+    _heading_panel(ax_head, result)
+    _vertical_panel(ax_vert, result)
+    tmp = partial_path(path)
+    with create_exclusive(tmp, "wb") as f:
+        fig.savefig(f, dpi=110, format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
 
+
+def _execute_index(t: np.ndarray) -> int:
+    """The first sample at or after the execute (t = 0)."""
+    after = t >= 0
+    return int(np.argmax(after)) if after.any() else 0
+
+
+def _path_panel(ax, result: manoeuvres.Result) -> None:
+    """The path in the horizontal plane, the approach's last 10 s grey, the execute marked,
+    a turning circle's metrics drawn, and the summary's metrics in a box."""
+    s, m, p = result.series, result.metrics, result.params
+    t = s["t"]
+    after = t >= 0
+    k0 = _execute_index(t)
     shown = (t >= -10.0) & ~after  # the approach's last 10 s
-    ax_path.plot(s["y"][shown], s["x"][shown], color="0.6", lw=1, label="approach (last 10 s)")
-    ax_path.plot(s["y"][after], s["x"][after], color="C0", lw=1.5, label="manoeuvre")
+    ax.plot(s["y"][shown], s["x"][shown], color="0.6", lw=1, label="approach (last 10 s)")
+    ax.plot(s["y"][after], s["x"][after], color="C0", lw=1.5, label="manoeuvre")
     x0, y0 = s["x"][k0], s["y"][k0]
-    ax_path.plot(y0, x0, "ko", ms=5, label="execute")
+    ax.plot(y0, x0, "ko", ms=5, label="execute")
     if result.name == "turning_circle" and m:  # no metrics: interrupted before the execute
-        _mark_turn(ax_path, s, m, k0)
-    ax_path.set_xlabel("east y (m)")
-    ax_path.set_ylabel("north x (m)")
-    ax_path.set_aspect("equal", adjustable="datalim")
-    ax_path.grid(alpha=0.3)
-    ax_path.legend(loc="lower right", fontsize=8)
+        _mark_turn(ax, s, m, k0)
+    ax.set_xlabel("east y (m)")
+    ax.set_ylabel("north x (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
     rows = SUMMARY.get(result.name, [])
     text = "\n".join(f"{label}: {_fmt(m.get(key))} {unit}" for label, key, unit in rows)
-    ax_path.text(0.02, 0.02, text, transform=ax_path.transAxes, fontsize=8, va="bottom",
-                 bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85})  # fmt: skip
-    ax_path.set_title(f"{result.name}: {p.label()} ({result.info['vehicle']})")
+    ax.text(0.02, 0.02, text, transform=ax.transAxes, fontsize=8, va="bottom",
+            bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85})  # fmt: skip
+    ax.set_title(f"{result.name}: {p.label()} ({result.info['vehicle']})")
 
+
+def _heading_panel(ax_head, result: manoeuvres.Result) -> None:
+    """Heading change since the execute and the rudder (angle and command) against time;
+    the zigzag's switching headings, a turn's 90/180/360 deg levels."""
+    s, p = result.series, result.params
+    t = s["t"]
+    k0 = _execute_index(t)
+    heading = np.degrees(np.unwrap(s["psi"]) - np.unwrap(s["psi"])[k0])
     ax_head.plot(t, heading, color="C0", label="heading change (deg)")
     # the zigzag's heading and rudder share a scale; a turn's heading runs to many turns
     ax_rud = ax_head if result.name == "zigzag" else ax_head.twinx()
@@ -278,6 +304,11 @@ def figure(result: manoeuvres.Result, path: Path) -> None:
     ax_head.legend(handles=handles, loc="center left", fontsize=8)
     ax_head.set_title("heading and rudder")
 
+
+def _vertical_panel(ax_vert, result: manoeuvres.Result) -> None:
+    """Depth, pitch, roll and the stern planes against time."""
+    s, p = result.series, result.params
+    t = s["t"]
     ax_vert.plot(t, s["z"], color="C0", label="depth z (m)")
     ax_vert.set_ylabel("depth z (m)")
     ax_vert.invert_yaxis()
@@ -294,11 +325,6 @@ def figure(result: manoeuvres.Result, path: Path) -> None:
         "depth held by the stern planes" if p.depth_hold
         else f"stern planes fixed at {p.stern_deg:g} deg"
     )  # fmt: skip
-    tmp = partial_path(path)
-    with create_exclusive(tmp, "wb") as f:
-        fig.savefig(f, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
 
 
 def _mark_turn(ax, s, m, k0: int) -> None:

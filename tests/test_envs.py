@@ -264,9 +264,11 @@ class Schedule(Controller):
 '''
 
 
-def test_the_env_steps_as_the_closed_loop_does_for_the_same_commands(tmp_path) -> None:
+@pytest.mark.parametrize("repeat", [1, 40])
+def test_the_env_steps_as_the_closed_loop_does_for_the_same_commands(tmp_path, repeat) -> None:
     """A scenario whose controller plays a schedule of commands, run by the closed loop and
-    played into the env as actions: the per-step metrics (time above the limits, total
+    played into the env as actions (one per physics step, or each held for the schedule's
+    40 steps by ``action_repeat``): the per-step metrics (time above the limits, total
     variation) and the metrics of the logged rows are the loop's, every one equal, through
     commands at and beyond the limits."""
     from auv_mj.scenario import load
@@ -281,15 +283,14 @@ def test_the_env_steps_as_the_closed_loop_does_for_the_same_commands(tmp_path) -
     assert scenario.tau_max == (30.0, 30.0)
     result = run(scenario)
     command = scenario.controller().command
-    env = TrackingEnv(scenario, noise_seed="scenario", metrics=True)
+    env = TrackingEnv(scenario, noise_seed="scenario", metrics=True, action_repeat=repeat)
     env.reset(seed=0)
-    truncated, k = False, 0
+    truncated = False
     while not truncated:
-        tau_u, tau_r = command(k)
+        tau_u, tau_r = command(env.k)
         *_, terminated, truncated, info = env.step(np.array([tau_u / 30.0, tau_r / 30.0]))
         assert not terminated
-        k += 1
-    assert k == result.steps == 600
+    assert env.k == result.steps == 600
     assert result.total_variation[0] > 0 and result.total_variation[1] > 0
     assert _tracking(info["metrics"]) == _tracking(outputs.metrics(result))
 

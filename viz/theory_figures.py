@@ -55,20 +55,35 @@ def _title(report: Mapping) -> str:
 
 
 def analysis_figures(series: Mapping[str, np.ndarray], report: Mapping, outdir: Path) -> list[Path]:
-    """Write ``analysis_bounds.png`` and ``analysis_fast.png`` into ``outdir`` (created)."""
+    """Write ``analysis_bounds.png`` (:func:`bounds_figure`) and ``analysis_fast.png``
+    (:func:`fast_figure`) into ``outdir`` (created)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    t = np.asarray(series["t"], float)
     written = []
-    p = report.get("parameters", {})
+    for name, draw in (("analysis_bounds.png", bounds_figure), ("analysis_fast.png", fast_figure)):
+        fig = draw(series, report)
+        path = outdir / name
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+        written.append(path)
+    return written
 
+
+_BOUND_PANELS = (
+    ("e1_norm", "bound_17", None, "$\\|e_1\\|$ [m/s$^2$]", "do_bound_17", "(17)"),
+    ("tau_e_norm", "bound_31", None, "$\\|\\tau_e\\|$ [N, N m]", "tau_e_bound_31", "(31)"),
+    ("S_norm", "bound_35", "bound_35_31", "$\\|S\\|$ [m/s]", "S_bound_35", "(35)"),
+)
+"""The bounds figure's panels: (measured series, its bound, a second bound or None, y label,
+the report's entry, the equation)."""
+
+
+def bounds_figure(series: Mapping[str, np.ndarray], report: Mapping):
+    """The measured ||e1||, ||tau_e||, ||S|| against their bounds (17), (31), (35), each
+    panel titled with the bound's status."""
+    t = np.asarray(series["t"], float)
     fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.5), sharex=True)
-    panels = (
-        ("e1_norm", "bound_17", None, "$\\|e_1\\|$ [m/s$^2$]", "do_bound_17", "(17)"),
-        ("tau_e_norm", "bound_31", None, "$\\|\\tau_e\\|$ [N, N m]", "tau_e_bound_31", "(31)"),
-        ("S_norm", "bound_35", "bound_35_31", "$\\|S\\|$ [m/s]", "S_bound_35", "(35)"),
-    )
-    for ax, (val, bound, extra, ylabel, key, eq) in zip(axes, panels, strict=True):
+    for ax, (val, bound, extra, ylabel, key, eq) in zip(axes, _BOUND_PANELS, strict=True):
         _shade_without(ax, report, label=ax is axes[0])
         _line(ax, t, _positive(series[val]), color="C0", linewidth=1.0, label="measured")
         _line(ax, t, _positive(series[bound]), color="C3", linewidth=1.2, label=f"bound {eq}")
@@ -87,13 +102,25 @@ def analysis_figures(series: Mapping[str, np.ndarray], report: Mapping, outdir: 
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"Bounds of the paper against the run: {_title(report)}")
     fig.tight_layout()
-    path = outdir / "analysis_bounds.png"
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    written.append(path)
+    return fig
 
+
+def fast_figure(series: Mapping[str, np.ndarray], report: Mapping):
+    """Time scales and windup: the fast rates of (22) against K3 and K2, the quasi-steady
+    demand of (23) against the limits, and |tau_c| against the windup threshold."""
+    t = np.asarray(series["t"], float)
     fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.5), sharex=True)
-    ax = axes[0]
+    _rates_panel(axes[0], t, series, report)
+    _demand_panel(axes[1], t, series, report)
+    _windup_panel(axes[2], t, series, report)
+    fig.suptitle(f"Time scales and windup: {_title(report)}")
+    fig.tight_layout()
+    return fig
+
+
+def _rates_panel(ax, t: np.ndarray, series: Mapping[str, np.ndarray], report: Mapping) -> None:
+    """(22): the fast subsystem's rates, surge and yaw, with the slow rates K3 and K2."""
+    p = report.get("parameters", {})
     _line(ax, t, _positive(series["rate_u"]), color="C0", linewidth=1.0,
           label="surge $\\sigma'_u/(\\mu m_{11}^2)$")  # fmt: skip
     _line(ax, t, _positive(series["rate_r"]), color="C1", linewidth=1.0,
@@ -106,7 +133,11 @@ def analysis_figures(series: Mapping[str, np.ndarray], report: Mapping, outdir: 
     ax.set_title("(22): fast-subsystem contraction rate against the slow rates", fontsize=10)
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(True, alpha=0.3)
-    ax = axes[1]
+
+
+def _demand_panel(ax, t: np.ndarray, series: Mapping[str, np.ndarray], report: Mapping) -> None:
+    """(23): sigma(tau_d) over the limits (clipped at 5), shaded where tau_d does not exist."""
+    p = report.get("parameters", {})
     _shade_without(ax, report)
     for name, limit, color, label in (("sigma_d_u", "tau_u_max", "C0", "surge"),
                                       ("sigma_d_r", "tau_r_max", "C1", "yaw")):  # fmt: skip
@@ -119,7 +150,10 @@ def analysis_figures(series: Mapping[str, np.ndarray], report: Mapping, outdir: 
     ax.set_title("(23): quasi-steady input, exists only inside the limits", fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(True, alpha=0.3)
-    ax = axes[2]
+
+
+def _windup_panel(ax, t: np.ndarray, series: Mapping[str, np.ndarray], report: Mapping) -> None:
+    """|tau_c| over the limits, surge and yaw, with the windup threshold."""
     for name, color, label in (("tau_c_ratio_u", "C0", "surge"), ("tau_c_ratio_r", "C1", "yaw")):
         _line(ax, t, _positive(np.abs(series[name])), color=color, linewidth=1.0,
               label=f"{label} $|\\tau_c|$ / limit")  # fmt: skip
@@ -131,13 +165,6 @@ def analysis_figures(series: Mapping[str, np.ndarray], report: Mapping, outdir: 
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(True, alpha=0.3)
-    fig.suptitle(f"Time scales and windup: {_title(report)}")
-    fig.tight_layout()
-    path = outdir / "analysis_fast.png"
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    written.append(path)
-    return written
 
 
 def analysis_recording(

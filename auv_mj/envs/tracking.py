@@ -28,7 +28,9 @@ idx   name                   meaning                                            
 
 Action: ``Box(-1, 1, (2,), float32)``, (tau_u / tau_u_max, tau_r / tau_r_max) with the
 scenario's ``actuators`` limits; clipped to [-1, 1] before it is applied (so the actuators
-never exceed their limits, whatever ``actuators.clamp`` says).
+never exceed their limits, whatever ``actuators.clamp`` says). A scaled command beyond the
+closed loop's input limit (:data:`auv_mj.limits.INPUT_LIMIT`, 1e9: only with actuator limits
+that large) is refused, one ValueError, before anything is stepped.
 
 Reward per env step, at the state after it: ``exp(-eta_e1 / error_scale) - heading (1 -
 cos psi_e) / 2 - effort (a_u^2 + a_r^2) / 2`` with eta_e1 = |eta - eta_d| (m) and a the
@@ -629,9 +631,11 @@ class TrackingEnv(gym.Env):
 
     def _physics(self, tau_u: float, tau_r: float) -> None:
         """The env step's ``action_repeat`` physics steps with (tau_u, tau_r) held, each as
-        the closed loop's (:func:`auv_mj.simulation.run`): the disturbance's noise latched,
-        the per-step metrics accumulated (:func:`auv_mj.loop_step.accumulate`), a log row
-        every ``log_every``-th step (:func:`auv_mj.loop_step.loop_row`), then ``mj_step``."""
+        the closed loop's (:func:`auv_mj.simulation.run`): the disturbance's noise latched, a
+        log row every ``log_every``-th step (:func:`auv_mj.loop_step.loop_row`), then
+        ``mj_step``; the per-step metrics (:func:`auv_mj.loop_step.accumulate`) once for
+        them all: the held command adds nothing to the total variation after the first,
+        and the action box keeps it within the caps, so none of them is above the limits."""
         plant = self.plant
         model, data = plant.model, plant.data
         ctrl = data.ctrl
@@ -639,7 +643,7 @@ class TrackingEnv(gym.Env):
         ctrl[1] = tau_r
         self._tau = (tau_u, tau_r)
         dt, k, hold, mj_step = self.dt, self.k, self.disturbance.hold, mujoco.mj_step
-        acc, caps, accumulate = self._acc, self.tau_max, loop_step.accumulate
+        self._acc = loop_step.accumulate(self._acc, tau_u, tau_r, self.tau_max)
         meas, ref = self._meas, self._ref
         if not callbacks.installed():  # e.g. removed by someone's set_mjcb_control(None)
             callbacks.ensure_installed()
@@ -649,7 +653,6 @@ class TrackingEnv(gym.Env):
                 if i:
                     meas = None  # read only where a row is logged
                 hold(t)
-                acc = accumulate(acc, tau_u, tau_r, caps)
                 if self._logging and k % self.log_every == 0:
                     if meas is None:
                         meas, ref = plant.state, self.trajectory.sample(t)
@@ -661,8 +664,6 @@ class TrackingEnv(gym.Env):
             self._release_callback()
             self._end_recording("error")
             raise
-        finally:
-            self._acc = acc
         self.k = k
         self.t = k * dt
 
