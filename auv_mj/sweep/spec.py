@@ -227,12 +227,17 @@ def _listed_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
     return tuple(values), scale
 
 
+def _require(t: Mapping, keys: Sequence[str], where: str, needs: str) -> None:
+    """SpecError naming the first of ``keys`` missing from ``t`` and what ``needs`` it."""
+    for k in keys:
+        if k not in t:
+            raise SpecError(f"'{where}.{k}' is missing ({needs})")
+
+
 def _grid_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
     """(values, scale) of a grid axis: ``num`` points from ``start`` to ``stop``, evenly
     spaced on the axis' scale."""
-    for k in ("stop", "num"):
-        if k not in t:
-            raise SpecError(f"'{where}.{k}' is missing (a grid needs start, stop and num)")
+    _require(t, ("stop", "num"), where, "a grid needs start, stop and num")
     start = _number(t["start"], f"{where}.start")
     stop = _number(t["stop"], f"{where}.stop")
     num = _count(t["num"], f"{where}.num")
@@ -248,9 +253,7 @@ def _grid_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
 def _random_values(t: Mapping, where: str, scale: str) -> tuple[tuple, str]:
     """(values, scale) of a random axis: ``samples`` draws between ``low`` and ``high`` from
     ``seed``, uniform or log-uniform (which makes the scale ``log``)."""
-    for k in ("low", "high"):
-        if k not in t:
-            raise SpecError(f"'{where}.{k}' is missing (random samples need low and high)")
+    _require(t, ("low", "high"), where, "random samples need low and high")
     n = _count(t["samples"], f"{where}.samples")
     low = _number(t["low"], f"{where}.low")
     high = _number(t["high"], f"{where}.high")
