@@ -295,6 +295,21 @@ def test_the_env_steps_as_the_closed_loop_does_for_the_same_commands(tmp_path, r
     assert _tracking(info["metrics"]) == _tracking(outputs.metrics(result))
 
 
+@pytest.mark.filterwarnings("ignore:MuJoCo warning:RuntimeWarning")  # the reset's, expected
+def test_mujocos_reset_ends_the_episode_at_the_step_it_ends_the_run() -> None:
+    """A huge constant disturbance: MuJoCo resets the state in the first physics step (a
+    warning, no error). The closed loop's check before step 1 and the env's after its first
+    step both find it (the RESET code): the same step, the same status, the same metrics."""
+    overrides = [("t_end", 2.0), ("disturbance.constant", [1e13, 0.0, 0.0])]
+    result = run(builtin("case1", *overrides))
+    assert result.status == "diverged" and "MuJoCo found" in result.message
+    env = TrackingEnv("case1", dict(overrides), noise_seed="scenario", metrics=True)
+    *_, info, terminated, _ = episode(env, ControllerPolicy(env))
+    assert terminated and info["status"] == "diverged" and env.k == result.steps == 1
+    assert "(MuJoCo reset an unstable state)" in info["metrics"]["message"]
+    assert _tracking(info["metrics"]) == _tracking(outputs.metrics(result))
+
+
 def test_another_controller_as_a_policy_is_clipped_to_the_limits() -> None:
     env = TrackingEnv("case1", t_end=5.0)
     policy = ControllerPolicy(env, "smc")
