@@ -227,6 +227,89 @@ def test_ct_as_a_policy_reproduces_case1_metrics() -> None:
     assert env.episode_metrics() is info["metrics"]
 
 
+SCHEDULE = '''
+from dataclasses import dataclass
+
+from auv_mj.controllers import Controller
+
+FRACTIONS = ((0.5, 0.25), (1.5, -0.125), (-0.75, 1.0), (1.0, -1.5), (0.0, 0.375))
+"""(a_u, a_r), each held for HOLD steps: dyadic, so a * 30 and (a * 30) / 30 are exact; 1.5 is
+beyond the limits (the env clips it, the run's clamp cuts it to the same 30)"""
+HOLD = 40
+
+
+@dataclass(frozen=True)
+class P:
+    pass
+
+
+class Schedule(Controller):
+    kind = "schedule"
+    Params = P
+    signals = ()
+
+    def initial_state(self, params):
+        return 0
+
+    def step(self, meas, ref, state, params, dt):
+        return self.command(state), state + 1, None
+
+    def log(self, info, params, ctx):
+        return []
+
+    @staticmethod
+    def command(k):
+        a_u, a_r = FRACTIONS[(k // HOLD) % len(FRACTIONS)]
+        return a_u * 30.0, a_r * 30.0
+'''
+
+
+@pytest.mark.parametrize("repeat", [1, 40])
+def test_the_env_steps_as_the_closed_loop_does_for_the_same_commands(tmp_path, repeat) -> None:
+    """A scenario whose controller plays a schedule of commands, run by the closed loop and
+    played into the env as actions (one per physics step, or each held for the schedule's
+    40 steps by ``action_repeat``): the per-step metrics (time above the limits, total
+    variation) and the metrics of the logged rows are the loop's, every one equal, through
+    commands at and beyond the limits."""
+    from auv_mj.scenario import load
+
+    (tmp_path / "schedule.py").write_text(SCHEDULE)
+    path = tmp_path / "schedule.toml"
+    path.write_text(
+        'name = "schedule"\nt_end = 3.0\n[controller]\nkind = "schedule.py:Schedule"\n'
+        '[actuators]\nclamp = true\n[simulation]\nengine = "python"\n'
+    )
+    scenario = load(path)
+    assert scenario.tau_max == (30.0, 30.0)
+    result = run(scenario)
+    command = scenario.controller().command
+    env = TrackingEnv(scenario, noise_seed="scenario", metrics=True, action_repeat=repeat)
+    env.reset(seed=0)
+    truncated = False
+    while not truncated:
+        tau_u, tau_r = command(env.k)
+        *_, terminated, truncated, info = env.step(np.array([tau_u / 30.0, tau_r / 30.0]))
+        assert not terminated
+    assert env.k == result.steps == 600
+    assert result.total_variation[0] > 0 and result.total_variation[1] > 0
+    assert _tracking(info["metrics"]) == _tracking(outputs.metrics(result))
+
+
+@pytest.mark.filterwarnings("ignore:MuJoCo warning:RuntimeWarning")  # the reset's, expected
+def test_mujocos_reset_ends_the_episode_at_the_step_it_ends_the_run() -> None:
+    """A huge constant disturbance: MuJoCo resets the state in the first physics step (a
+    warning, no error). The closed loop's check before step 1 and the env's after its first
+    step both find it (the RESET code): the same step, the same status, the same metrics."""
+    overrides = [("t_end", 2.0), ("disturbance.constant", [1e13, 0.0, 0.0])]
+    result = run(builtin("case1", *overrides))
+    assert result.status == "diverged" and "MuJoCo found" in result.message
+    env = TrackingEnv("case1", dict(overrides), noise_seed="scenario", metrics=True)
+    *_, info, terminated, _ = episode(env, ControllerPolicy(env))
+    assert terminated and info["status"] == "diverged" and env.k == result.steps == 1
+    assert "(MuJoCo reset an unstable state)" in info["metrics"]["message"]
+    assert _tracking(info["metrics"]) == _tracking(outputs.metrics(result))
+
+
 def test_another_controller_as_a_policy_is_clipped_to_the_limits() -> None:
     env = TrackingEnv("case1", t_end=5.0)
     policy = ControllerPolicy(env, "smc")
