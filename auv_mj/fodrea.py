@@ -23,14 +23,18 @@ sway-yaw linear terms at a surge speed u are (:mod:`auv_mj.hydro6`, v = r = 0, u
     Y_v(u) = Y_v + (Y_uv_l - rudder_lift) u
     N_v(u) = (N_uv_l - (X_udot - Y_vdot) - x_fin rudder_lift) u
     Y_r(u) = (X_udot - x_fin rudder_lift) u
+    Y_r(u) = Y_r + (X_udot - x_fin rudder_lift) u
     N_r(u) = N_r + (Y_rdot - x_fin^2 rudder_lift) u
 
 (the X_udot, Y_vdot and Y_rdot parts are the added mass's Munk and Coriolis terms): the rudder
 as the file's (rudder_lift = Y_dr / U0^2, x_fin the file's), the body lift Y_uv_l, N_uv_l so
-that Y_v(U0), N_v(U0) are Fodrea's, the linear yaw damping N_r so that N_r(U0) is. The model
-has no free linear Y_r: it keeps (X_udot - x_fin rudder_lift) U0 = 4.86 against Fodrea's 2.2
-(docs/6dof.md). The dive plane keeps Prestero's terms: with this model's single stern-plane
-lift slope the file's M_q would need a positive (destabilising) linear pitch damping.
+that Y_v(U0), N_v(U0) are Fodrea's, the linear yaw damping N_r so that N_r(U0) is and the
+linear cross term Y_r so that Y_r(U0) is (without it the model's Y_r(U0) would be
+(X_udot - x_fin rudder_lift) U0 = 4.86 against Fodrea's 2.2). N_v is set through the body
+lift's moment N_uv_l (so that it scales with u like Prestero's), so the linear N_v stays 0.
+The dive plane keeps Prestero's terms (Z_q = M_w = 0 too): with this model's single
+stern-plane lift slope the file's M_q would need a positive (destabilising) linear pitch
+damping.
 
 ``models/remus100_6dof_fodrea/vehicle.toml`` carries :func:`fields` (``tests/test_fodrea.py``
 fails if they drift, and linearises the variant to find Fodrea's derivatives);
@@ -70,7 +74,7 @@ def derivatives(z_qdot: float = -1.93) -> dict[str, float]:
 
 def fields(base: SixDofParams) -> dict[str, float]:
     """The :class:`SixDofParams` fields that give ``base`` Fodrea's sway-yaw derivatives at
-    :data:`U0` (module docstring): rudder_lift, x_fin, Y_uv_l, N_uv_l, N_r."""
+    :data:`U0` (module docstring): rudder_lift, x_fin, Y_uv_l, N_uv_l, N_r, Y_r."""
     d = derivatives(base.Z_qdot)
     rudder_lift = d["Y_dr"] / U0**2
     munk = -(base.X_udot - base.Y_vdot)  # N_v's added-mass part, per u
@@ -80,6 +84,7 @@ def fields(base: SixDofParams) -> dict[str, float]:
         "Y_uv_l": (d["Y_v"] - base.Y_v) / U0 + rudder_lift,
         "N_uv_l": d["N_v"] / U0 - munk + X_FIN * rudder_lift,
         "N_r": d["N_r"] - (base.Y_rdot - X_FIN**2 * rudder_lift) * U0,
+        "Y_r": d["Y_r"] - (base.X_udot - X_FIN * rudder_lift) * U0,
     }
 
 

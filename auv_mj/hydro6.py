@@ -51,20 +51,22 @@ def added_mass_wrench(nu: Wrench, rows) -> Wrench:
 
 
 def damping_wrench(nu: Wrench, c: SixDofParams) -> Wrench:
-    """Linear damping, axial and cross-flow drag and body lift (Prestero 2001, Sec. 4:
-    X_uu, the cross-flow integrals Y_vv, Y_rr, ..., the body lift Y_uv_l |u| v and its moment
-    N_uv_l u v). For u >= 0 this is Prestero's; the |u| of the lift force (ours) keeps it
-    opposing the cross flow when the hull backs up, where its centre of pressure, and so the
-    moment's sign, moves to the other end."""
+    """Linear damping and its cross terms, axial and cross-flow drag and body lift (Prestero
+    2001, Sec. 4: X_uu, the cross-flow integrals Y_vv, Y_rr, ..., the body lift Y_uv_l |u| v
+    and its moment N_uv_l u v; the linear cross terms Y_r r, Z_q q, M_w w, N_v v, which
+    Prestero's set has not and Fodrea's revised one has, last). For u >= 0 this is
+    Prestero's; the |u| of the lift force (ours) keeps it opposing the cross flow when the
+    hull backs up, where its centre of pressure, and so the moment's sign, moves to the
+    other end."""
     u, v, w, p, q, r = nu
     au, av, aw, ap, aq, ar = abs(u), abs(v), abs(w), abs(p), abs(q), abs(r)
     return (
         (c.X_u + c.X_uu * au) * u,
-        (c.Y_v + c.Y_vv * av) * v + c.Y_rr * ar * r + c.Y_uv_l * au * v,
-        (c.Z_w + c.Z_ww * aw) * w + c.Z_qq * aq * q + c.Z_uw_l * au * w,
+        (c.Y_v + c.Y_vv * av) * v + c.Y_rr * ar * r + c.Y_uv_l * au * v + c.Y_r * r,
+        (c.Z_w + c.Z_ww * aw) * w + c.Z_qq * aq * q + c.Z_uw_l * au * w + c.Z_q * q,
         (c.K_p + c.K_pp * ap) * p,
-        (c.M_q + c.M_qq * aq) * q + c.M_ww * aw * w + c.M_uw_l * u * w,
-        (c.N_r + c.N_rr * ar) * r + c.N_vv * av * v + c.N_uv_l * u * v,
+        (c.M_q + c.M_qq * aq) * q + c.M_ww * aw * w + c.M_uw_l * u * w + c.M_w * w,
+        (c.N_r + c.N_rr * ar) * r + c.N_vv * av * v + c.N_uv_l * u * v + c.N_v * v,
     )
 
 

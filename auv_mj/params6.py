@@ -21,7 +21,9 @@ The coefficient groups, each term the force it names (``X_uu`` is X_{|u|u}, forc
 - added mass, the symmetric 6 x 6 M_A with Prestero's cross terms: diagonal ``X_udot ...
   N_rdot`` and ``Y_rdot = N_vdot``, ``Z_qdot = M_wdot`` (both halves listed; they must agree);
   its Coriolis and Munk terms follow from M_A itself (:func:`auv_mj.hydro6.added_mass_wrench`);
-- linear damping ``X_u ... N_r`` (Prestero: none; the planar reduction uses the paper's);
+- linear damping ``X_u ... N_r`` (Prestero: none; the planar reduction uses the paper's) and
+  its cross terms ``Y_r`` (force Y_r r), ``N_v`` (N_v v), ``Z_q``, ``M_w`` (Prestero: none;
+  Fodrea's revised set has a Y_r, :mod:`auv_mj.fodrea`);
 - quadratic (axial and cross-flow) drag ``X_uu Y_vv Z_ww K_pp M_qq N_rr`` and the cross-flow
   cross terms ``Y_rr`` (force Y_rr r|r|), ``Z_qq``, ``M_ww``, ``N_vv``;
 - body lift and its moment ``Y_uv_l Z_uw_l M_uw_l N_uv_l``;
@@ -88,6 +90,10 @@ class SixDofParams:
     K_p: float
     M_q: float
     N_r: float
+    Y_r: float
+    N_v: float
+    Z_q: float
+    M_w: float
     # quadratic drag and cross-flow cross terms
     X_uu: float
     Y_vv: float

@@ -38,13 +38,33 @@ def test_the_files_derivatives_at_1_5_m_s():
     assert d["Y_dr"] / U0**2 == pytest.approx(9.64 * 0.633, rel=0.01)  # 37 % below Prestero
 
 
-def test_the_variant_has_fodreas_derivatives_at_1_5_m_s_except_y_r():
+def test_the_variant_has_fodreas_derivatives_at_1_5_m_s():
     six = vehicles.get("remus100_6dof_fodrea").hydrodynamics
     want, got = fodrea.derivatives(six.Z_qdot), _derivatives(six)
-    for key in ("Y_v", "N_v", "N_r", "Y_dr", "N_dr"):
+    for key in ("Y_v", "N_v", "Y_r", "N_r", "Y_dr", "N_dr"):
         assert got[key] == pytest.approx(want[key], rel=1e-6), key
-    assert got["Y_r"] == pytest.approx((six.X_udot - six.x_fin * six.rudder_lift) * U0)
-    assert got["Y_r"] == pytest.approx(4.86, abs=0.005)  # Fodrea: 2.2 (docs/6dof.md)
+    assert got["Y_r"] == pytest.approx(2.2, rel=1e-6)
+
+
+def test_without_its_linear_y_r_the_variant_keeps_the_added_mass_and_rudder_y_r():
+    # what the linear cross term corrects: the model's own Y_r(U0), from M_A and the rudder
+    six = vehicles.get("remus100_6dof_fodrea").hydrodynamics.replace(Y_r=0.0)
+    got = _derivatives(six)["Y_r"]
+    assert got == pytest.approx((six.X_udot - six.x_fin * six.rudder_lift) * U0)
+    assert got == pytest.approx(4.86, abs=0.005)
+
+
+def test_the_linear_cross_terms_enter_as_their_own_forces():
+    # Y_r r, N_v v, Z_q q, M_w w: zero in today's vehicle (Prestero has none), each alone
+    base = vehicles.get("remus100_6dof").hydrodynamics
+    assert (base.Y_r, base.N_v, base.Z_q, base.M_w) == (0.0, 0.0, 0.0, 0.0)
+    nu = (1.2, -0.3, 0.2, 0.05, -0.1, 0.4)
+    ref = np.array(hydro6.damping_wrench(nu, base))
+    for name, row, velocity in (("Y_r", 1, 5), ("N_v", 5, 1), ("Z_q", 2, 4), ("M_w", 4, 2)):
+        got = np.array(hydro6.damping_wrench(nu, base.replace(**{name: 2.5})))
+        want = ref.copy()
+        want[row] += 2.5 * nu[velocity]
+        assert got == pytest.approx(want, rel=1e-14, abs=1e-14), name
 
 
 def test_todays_variant_is_prestero_s_combined_coefficients():

@@ -174,7 +174,8 @@ def test_six_dof_sway_yaw_eigenvalues_of_the_variants():
     assert today.doubling_time == pytest.approx(math.log(2) / 0.9959, rel=1e-3)
     fodrea = linear.sway_yaw6("remus100_6dof_fodrea", 1.5)
     assert np.all(fodrea.eigenvalues.real < 0)  # directionally stable
-    assert np.sort(fodrea.eigenvalues.real) == pytest.approx([-1.695, -0.280], abs=5e-4)
+    # with Fodrea's Y_r = 2.2 the audit's -1.72 and -0.26 (docs/6dof.md)
+    assert np.sort(fodrea.eigenvalues.real) == pytest.approx([-1.721, -0.263], abs=5e-4)
     # the cross-flow drag is quadratic: it does not enter the straight-running linearisation
     cross = linear.sway_yaw6("remus100_6dof_crossflow", 1.5)
     assert cross.eigenvalues.real == pytest.approx(today.eigenvalues.real, abs=1e-5)
