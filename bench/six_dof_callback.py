@@ -100,29 +100,19 @@ def closed() -> float:
     return result.wall_time / result.steps
 
 
-@numba.njit(nogil=True)
-def _jac(m, d, n, work, body):
-    for _ in range(n):
-        mj_jacBody(
-            as_pointer(m),
-            as_pointer(d),
-            as_pointer(work.ctypes.data),
-            as_pointer(work.ctypes.data + 144),
-            body,
-        )
+JAC_BODY, JAC_DOT = 0, 1
 
 
 @numba.njit(nogil=True)
-def _jac_dot(m, d, n, work, point, body):
+def _jacobian(which, m, d, n, work, point, body):
+    """``mj_jacBody`` (``which`` = JAC_BODY) or ``mj_jacDot`` n times, into ``work``."""
+    mp, dp = as_pointer(m), as_pointer(d)
+    jacp, jacr = as_pointer(work.ctypes.data), as_pointer(work.ctypes.data + 144)
     for _ in range(n):
-        mj_jacDot(
-            as_pointer(m),
-            as_pointer(d),
-            as_pointer(work.ctypes.data),
-            as_pointer(work.ctypes.data + 144),
-            as_pointer(point.ctypes.data),
-            body,
-        )
+        if which == JAC_BODY:
+            mj_jacBody(mp, dp, jacp, jacr, body)
+        else:
+            mj_jacDot(mp, dp, jacp, jacr, as_pointer(point.ctypes.data), body)
 
 
 @numba.njit(nogil=True)
@@ -208,8 +198,8 @@ def pieces(plant: Plant) -> dict[str, object]:
     work, scratch = np.zeros(150), np.zeros(36)
     n = CALLS
     return {
-        "mj_jacBody": lambda: _jac(mp, dp, n, scratch, body),
-        "mj_jacDot": lambda: _jac_dot(mp, dp, n, scratch, point, body),
+        "mj_jacBody": lambda: _jacobian(JAC_BODY, mp, dp, n, scratch, point, body),
+        "mj_jacDot": lambda: _jacobian(JAC_DOT, mp, dp, n, scratch, point, body),
         "mj_fullM": lambda: _full_m(mp, dp, n, scratch),
         "mj_fwdActuation": lambda: _actuation(mp, dp, n),
         "body_kinematics": lambda: _kinematics(n, rot, jacp, jacr, jacp_dot, jacr_dot, qvel, work),
