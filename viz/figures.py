@@ -71,6 +71,7 @@ DESIRED_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
 LIMIT_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.0, "alpha": 0.7, "zorder": 3}
 L_LINE_STYLE = {"linestyle": ":", "linewidth": 1.2, "alpha": 0.6}
 LOOP_ONLY = Schema.of()  # the schema of a series given without one
+Series = Mapping[str, np.ndarray]  # a run's samples by column name (see the module docstring)
 
 # --------------------------------------------------------------------------------------------
 # decimation
@@ -129,6 +130,11 @@ def _series(series: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 def _has(s: Mapping[str, np.ndarray], *keys: str) -> bool:
     return all(k in s and np.isfinite(s[k]).any() for k in keys)
+
+
+def _has_any(s: Mapping[str, np.ndarray], *groups: tuple[str, ...]) -> bool:
+    """True if ``s`` has every key of one of ``groups``."""
+    return any(_has(s, *keys) for keys in groups)
 
 
 def _label(info: Mapping[str, object]) -> str:
@@ -423,111 +429,104 @@ def run_figures(
     s = _series(series)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    label, tracks_point = _label(info), _offset(info) is not None
-    t = s["t"]
     written: list[Path] = []
-
-    # trajectory (Figures 3 / 7)
-    if _has(s, "x", "y") or _has(s, "x_d", "y_d"):
-        with _figure() as (fig, (ax,)):
-            if _has(s, "x_d", "y_d"):
-                _plot_xy(ax, s["x_d"], s["y_d"], label="desired $(x_d, y_d)$", **DESIRED_STYLE)
-            if tracks_point and _has(s, "x_r", "y_r"):
-                _plot_xy(
-                    ax,
-                    s["x_r"],
-                    s["y_r"],
-                    color="C2",
-                    linewidth=1.0,
-                    alpha=0.9,
-                    label="reference point $(x_r, y_r)$",
-                )
-            if _has(s, "x", "y"):
-                _plot_xy(ax, s["x"], s["y"], color="C0", linewidth=1.5, label="actual $(x, y)$")
-                ax.plot(
-                    s["x"][0],
-                    s["y"][0],
-                    "o",
-                    color="C0",
-                    markersize=7,
-                    markeredgecolor="k",
-                    label="start",
-                    zorder=4,
-                )
-            if _has(s, "x_d", "y_d"):
-                ax.plot(
-                    s["x_d"][0],
-                    s["y_d"][0],
-                    "x",
-                    color="k",
-                    markersize=7,
-                    label="desired start",
-                    zorder=4,
-                )
-            _current_arrows(ax, s, info)
-            ax.set_title(f"{label}: trajectory")
-            _equal_axes(ax)
-            _save(fig, outdir / "trajectory.png", written)
+    if _has_any(s, ("x", "y"), ("x_d", "y_d")):
+        _trajectory_figure(s, info, outdir, written)
     else:
         _skip("trajectory.png", "no x, y nor x_d, y_d")
-
-    # tracking errors (Figures 4 / 8)
-    if _has(s, "eta_e1") or _has(s, "eta_e2") or _has(s, "psi_e"):
-        with _figure(2) as (fig, (ax1, ax2)):
-            if _has(s, "eta_e1"):
-                _plot_t(ax1, t, s["eta_e1"], color="C0", label=r"$\eta_{e1} = |\eta - \eta_d|$")
-            if tracks_point and _has(s, "eta_e2"):
-                _plot_t(ax1, t, s["eta_e2"], color="C1", label=r"$\eta_{e2} = |\eta_r - \eta_d|$")
-            l_off = _offset(info)
-            if l_off is not None:
-                ax1.axhline(l_off, color="0.3", label=f"$l$ = {l_off:g} m", **L_LINE_STYLE)
-            ax1.set_ylabel("position error [m]")
-            ax1.set_title("(a) position error")
-            if _has(s, "psi_e"):
-                _plot_t(
-                    ax2, t, wrap_angles(s["psi_e"]), color="C0", label=r"$\psi_e = \psi - \psi_d$"
-                )
-            ax2.set_ylabel(r"$\psi_e$ [rad]")
-            ax2.set_title("(b) heading error")
-            fig.suptitle(f"{label}: tracking errors")
-            _finish_time_axes([ax1, ax2], t)
-            _save(fig, outdir / "errors.png", written)
+    if _has_any(s, ("eta_e1",), ("eta_e2",), ("psi_e",)):
+        _errors_figure(s, info, outdir, written)
     else:
         _skip("errors.png", "no eta_e1, eta_e2 nor psi_e")
-
-    # control inputs (Figures 6 / 10)
-    if _has(s, "tau_u") or _has(s, "tau_r"):
-        with _figure(2) as (fig, axes):
-            for ax, sym, unit, title in (
-                (axes[0], "u", "N", "(a) surge force"),
-                (axes[1], "r", "N m", "(b) yaw moment"),
-            ):
-                key, lkey = f"tau_{sym}", f"tau_{sym}_max"
-                primary, secondary = [], []
-                if _has(s, key):
-                    _plot_t(
-                        ax, t, s[key], color="C0", linewidth=1.0, label=rf"$\tau_{sym}$ (applied)"
-                    )
-                    primary.append(s[key])
-                for k, sig in enumerate(_overlays(info, key)):
-                    if _has(s, sig.name):
-                        _plot_t(
-                            ax, t, s[sig.name], color=f"C{k + 1}", linewidth=1.0, alpha=0.4,
-                            label=_tex(sig.label),
-                        )  # fmt: skip
-                        secondary.append(s[sig.name])
-                limit = _float(info, lkey)
-                _limit_lines(ax, limit, unit)
-                _ylim_around(ax, primary, limit, secondary)
-                ax.set_ylabel(rf"$\tau_{sym}$ [{unit}]")
-                ax.set_title(title)
-            fig.suptitle(f"{label}: control inputs")
-            _finish_time_axes(axes, t)
-            _save(fig, outdir / "inputs.png", written)
+    if _has_any(s, ("tau_u",), ("tau_r",)):
+        _inputs_figure(s, info, outdir, written)
     else:
         _skip("inputs.png", "no tau_u nor tau_r")
+    _controller_run_figures(s, info, outdir, written)
+    if _has_any(s, ("u",), ("v",), ("r",)):
+        _velocities_figure(s, info, outdir, written)
+    else:
+        _skip("velocities.png", "no u, v nor r")
+    return written
 
-    # the controller's own figures (CT: the disturbance observer, Figures 5 / 9)
+
+def _trajectory_figure(s: Series, info: Mapping[str, object], outdir: Path, written: list[Path]):
+    """``trajectory.png`` (Figures 3 / 7): the desired, reference-point and actual paths."""
+    with _figure() as (fig, (ax,)):
+        if _has(s, "x_d", "y_d"):
+            _plot_xy(ax, s["x_d"], s["y_d"], label="desired $(x_d, y_d)$", **DESIRED_STYLE)
+        if _offset(info) is not None and _has(s, "x_r", "y_r"):
+            _plot_xy(ax, s["x_r"], s["y_r"], color="C2", linewidth=1.0, alpha=0.9,
+                     label="reference point $(x_r, y_r)$")  # fmt: skip
+        if _has(s, "x", "y"):
+            _plot_xy(ax, s["x"], s["y"], color="C0", linewidth=1.5, label="actual $(x, y)$")
+            ax.plot(s["x"][0], s["y"][0], "o", color="C0", markersize=7, markeredgecolor="k",
+                    label="start", zorder=4)  # fmt: skip
+        if _has(s, "x_d", "y_d"):
+            ax.plot(s["x_d"][0], s["y_d"][0], "x", color="k", markersize=7,
+                    label="desired start", zorder=4)  # fmt: skip
+        _current_arrows(ax, s, info)
+        ax.set_title(f"{_label(info)}: trajectory")
+        _equal_axes(ax)
+        _save(fig, outdir / "trajectory.png", written)
+
+
+def _errors_figure(s: Series, info: Mapping[str, object], outdir: Path, written: list[Path]):
+    """``errors.png`` (Figures 4 / 8): (a) eta_e1, eta_e2 and l; (b) psi_e."""
+    t, tracks_point = s["t"], _offset(info) is not None
+    with _figure(2) as (fig, (ax1, ax2)):
+        if _has(s, "eta_e1"):
+            _plot_t(ax1, t, s["eta_e1"], color="C0", label=r"$\eta_{e1} = |\eta - \eta_d|$")
+        if tracks_point and _has(s, "eta_e2"):
+            _plot_t(ax1, t, s["eta_e2"], color="C1", label=r"$\eta_{e2} = |\eta_r - \eta_d|$")
+        l_off = _offset(info)
+        if l_off is not None:
+            ax1.axhline(l_off, color="0.3", label=f"$l$ = {l_off:g} m", **L_LINE_STYLE)
+        ax1.set_ylabel("position error [m]")
+        ax1.set_title("(a) position error")
+        if _has(s, "psi_e"):
+            _plot_t(ax2, t, wrap_angles(s["psi_e"]), color="C0", label=r"$\psi_e = \psi - \psi_d$")
+        ax2.set_ylabel(r"$\psi_e$ [rad]")
+        ax2.set_title("(b) heading error")
+        fig.suptitle(f"{_label(info)}: tracking errors")
+        _finish_time_axes([ax1, ax2], t)
+        _save(fig, outdir / "errors.png", written)
+
+
+INPUT_AXES = (("u", "N", "(a) surge force"), ("r", "N m", "(b) yaw moment"))
+"""The two input plots of Figures 6 / 10: (tau's suffix, unit, title)."""
+
+
+def _inputs_figure(s: Series, info: Mapping[str, object], outdir: Path, written: list[Path]):
+    """``inputs.png`` (Figures 6 / 10): tau_u, tau_r with the limits and their overlays."""
+    t = s["t"]
+    with _figure(2) as (fig, axes):
+        for ax, (sym, unit, title) in zip(axes, INPUT_AXES, strict=True):
+            key = f"tau_{sym}"
+            primary, secondary = [], []
+            if _has(s, key):
+                _plot_t(ax, t, s[key], color="C0", linewidth=1.0, label=rf"$\tau_{sym}$ (applied)")
+                primary.append(s[key])
+            for k, sig in enumerate(_overlays(info, key)):
+                if _has(s, sig.name):
+                    _plot_t(ax, t, s[sig.name], color=f"C{k + 1}", linewidth=1.0, alpha=0.4,
+                            label=_tex(sig.label))  # fmt: skip
+                    secondary.append(s[sig.name])
+            limit = _float(info, f"{key}_max")
+            _limit_lines(ax, limit, unit)
+            _ylim_around(ax, primary, limit, secondary)
+            ax.set_ylabel(rf"$\tau_{sym}$ [{unit}]")
+            ax.set_title(title)
+        fig.suptitle(f"{_label(info)}: control inputs")
+        _finish_time_axes(axes, t)
+        _save(fig, outdir / "inputs.png", written)
+
+
+def _controller_run_figures(
+    s: Series, info: Mapping[str, object], outdir: Path, written: list[Path]
+) -> None:
+    """The controller's own figures (CT: the disturbance observer, Figures 5 / 9)."""
+    t = s["t"]
     for figure, subplots in _controller_figures(info).items():
         drawn = [(p, [g for g in sigs if _has(s, g.name)]) for p, sigs in subplots]
         drawn = [(p, sigs) for p, sigs in drawn if sigs]
@@ -541,26 +540,24 @@ def run_figures(
                     _plot_t(ax, t, y, label=_tex(sig.label), **_style(sig, k))
                 ax.set_ylabel(_ylabel(panel, sigs))
                 ax.set_title(panel.title)
-            fig.suptitle(f"{label}: {drawn[0][0].figure_title or figure}")
+            fig.suptitle(f"{_label(info)}: {drawn[0][0].figure_title or figure}")
             _finish_time_axes(axes, t)
             _save(fig, outdir / f"{figure}.png", written)
 
-    # body velocities
-    if _has(s, "u") or _has(s, "v") or _has(s, "r"):
-        with _figure(3, height=6.0) as (fig, axes):
-            for ax, key, name, unit in zip(
-                axes, "uvr", ("surge", "sway", "yaw rate"), ("m/s", "m/s", "rad/s"), strict=True
-            ):
-                if _has(s, key):
-                    _plot_t(ax, t, s[key], color="C0", linewidth=1.0)
-                ax.set_ylabel(f"{name} ${key}$ [{unit}]")
-            fig.suptitle(f"{label}: body velocities")
-            _finish_time_axes(axes, t)
-            _save(fig, outdir / "velocities.png", written)
-    else:
-        _skip("velocities.png", "no u, v nor r")
 
-    return written
+def _velocities_figure(s: Series, info: Mapping[str, object], outdir: Path, written: list[Path]):
+    """``velocities.png``: the body velocities u, v, r."""
+    t = s["t"]
+    with _figure(3, height=6.0) as (fig, axes):
+        for ax, key, name, unit in zip(
+            axes, "uvr", ("surge", "sway", "yaw rate"), ("m/s", "m/s", "rad/s"), strict=True
+        ):
+            if _has(s, key):
+                _plot_t(ax, t, s[key], color="C0", linewidth=1.0)
+            ax.set_ylabel(f"{name} ${key}$ [{unit}]")
+        fig.suptitle(f"{_label(info)}: body velocities")
+        _finish_time_axes(axes, t)
+        _save(fig, outdir / "velocities.png", written)
 
 
 # --------------------------------------------------------------------------------------------
@@ -598,19 +595,32 @@ def compare_figures(
     written: list[Path] = []
     if not data:
         return written
-    n = len(data)
-
-    def z(i: int) -> float:  # earlier runs on top, all between default line (2) and limits (3)
-        return 2.0 + (n - i) / (n + 1)
-
     t_span = np.array(
         [
             min((float(s["t"][0]) for s, _, _ in data if s["t"].size), default=0.0),
             max((float(s["t"][-1]) for s, _, _ in data if s["t"].size), default=0.0),
         ]
     )
+    _compare_trajectory(data, outdir, written)
+    _compare_errors(data, t_span, outdir, written)
+    _compare_inputs(data, t_span, outdir, written)
+    _compare_controller_figures(data, t_span, outdir, written)
+    return written
 
-    # trajectories (Figures 3 / 7)
+
+Runs = Sequence[tuple[dict[str, np.ndarray], Mapping[str, object], str]]
+"""The runs of a comparison as (series, info, colour) triples."""
+
+
+def _z(i: int, n: int) -> float:
+    """The z-order of run ``i`` of ``n``: earlier runs on top, all between the default line
+    (2) and the limits (3)."""
+    return 2.0 + (n - i) / (n + 1)
+
+
+def _compare_trajectory(data: Runs, outdir: Path, written: list[Path]) -> None:
+    """``compare_trajectory.png`` (Figures 3 / 7)."""
+    n = len(data)
     with _figure() as (fig, (ax,)):
         first = next((s for s, _, _ in data if _has(s, "x_d", "y_d")), None)
         if first is not None:
@@ -618,40 +628,17 @@ def compare_figures(
         for i, (s, info, c) in enumerate(data):
             label = _label(info)
             if first is not None and s is not first and not _same_path(first, s):
-                _plot_xy(
-                    ax,
-                    s["x_d"],
-                    s["y_d"],
-                    color=c,
-                    linestyle="--",
-                    linewidth=1.0,
-                    label=f"{label} desired",
-                )
+                _plot_xy(ax, s["x_d"], s["y_d"], color=c, linestyle="--", linewidth=1.0,
+                         label=f"{label} desired")  # fmt: skip
             if _offset(info) is not None and _has(s, "x_r", "y_r"):
-                _plot_xy(
-                    ax,
-                    s["x_r"],
-                    s["y_r"],
-                    color=c,
-                    linestyle=":",
-                    linewidth=1.2,
-                    zorder=z(i),
-                    label=f"{label} reference $(x_r, y_r)$",
-                )
+                _plot_xy(ax, s["x_r"], s["y_r"], color=c, linestyle=":", linewidth=1.2,
+                         zorder=_z(i, n), label=f"{label} reference $(x_r, y_r)$")  # fmt: skip
             if _has(s, "x", "y"):
-                _plot_xy(ax, s["x"], s["y"], color=c, linewidth=1.5, zorder=z(i), label=label)
+                _plot_xy(ax, s["x"], s["y"], color=c, linewidth=1.5, zorder=_z(i, n), label=label)
         starts = [(s, c) for s, _, c in data if _has(s, "x", "y")]
         for k, (s, c) in enumerate(starts):  # after the paths, so "start" is last in the legend
-            ax.plot(
-                s["x"][0],
-                s["y"][0],
-                "o",
-                color=c,
-                markersize=7,
-                markeredgecolor="k",
-                zorder=4,
-                label="start" if k == 0 else None,
-            )
+            ax.plot(s["x"][0], s["y"][0], "o", color=c, markersize=7, markeredgecolor="k",
+                    zorder=4, label="start" if k == 0 else None)  # fmt: skip
         with_current = [(s, info) for s, info, _ in data if _current(info) is not None]
         if with_current:  # the first run's current (one set of arrows per figure)
             _current_arrows(ax, *with_current[0], box_of=[s for s, _, _ in data])
@@ -659,28 +646,24 @@ def compare_figures(
         _equal_axes(ax)
         _save(fig, outdir / "compare_trajectory.png", written)
 
-    # tracking errors (Figures 4 / 8)
+
+def _compare_errors(data: Runs, t_span: np.ndarray, outdir: Path, written: list[Path]) -> None:
+    """``compare_errors.png`` (Figures 4 / 8)."""
+    n = len(data)
     with _figure(2) as (fig, (ax1, ax2)):
         for i, (s, info, c) in enumerate(data):
-            label, l_off = _label(info), _offset(info)
+            label, l_off, z = _label(info), _offset(info), _z(i, n)
             if _has(s, "eta_e1"):
                 _plot_t(
-                    ax1, s["t"], s["eta_e1"], color=c, zorder=z(i), label=rf"{label} $\eta_{{e1}}$"
+                    ax1, s["t"], s["eta_e1"], color=c, zorder=z, label=rf"{label} $\eta_{{e1}}$"
                 )
             if l_off is not None and _has(s, "eta_e2"):
-                _plot_t(
-                    ax1,
-                    s["t"],
-                    s["eta_e2"],
-                    color=c,
-                    linestyle="--",
-                    zorder=z(i),
-                    label=rf"{label} $\eta_{{e2}}$",
-                )
+                _plot_t(ax1, s["t"], s["eta_e2"], color=c, linestyle="--", zorder=z,
+                        label=rf"{label} $\eta_{{e2}}$")  # fmt: skip
             if l_off is not None:
                 ax1.axhline(l_off, color=c, label=f"{label} $l$ = {l_off:g} m", **L_LINE_STYLE)
             if _has(s, "psi_e"):
-                _plot_t(ax2, s["t"], wrap_angles(s["psi_e"]), color=c, zorder=z(i), label=label)
+                _plot_t(ax2, s["t"], wrap_angles(s["psi_e"]), color=c, zorder=z, label=label)
         ax1.set_ylabel("position error [m]")
         ax1.set_title(r"(a) position error ($\eta_{e1}$ solid, $\eta_{e2}$ dashed)")
         ax2.set_ylabel(r"$\psi_e$ [rad]")
@@ -689,19 +672,19 @@ def compare_figures(
         _finish_time_axes([ax1, ax2], t_span)
         _save(fig, outdir / "compare_errors.png", written)
 
-    # control inputs (Figures 6 / 10)
+
+def _compare_inputs(data: Runs, t_span: np.ndarray, outdir: Path, written: list[Path]) -> None:
+    """``compare_inputs.png`` (Figures 6 / 10): one pair of limit lines, or one per run when
+    the runs' limits differ."""
+    n = len(data)
     with _figure(2) as (fig, axes):
-        for ax, sym, unit, title in (
-            (axes[0], "u", "N", "(a) surge force"),
-            (axes[1], "r", "N m", "(b) yaw moment"),
-        ):
-            key, lkey = f"tau_{sym}", f"tau_{sym}_max"
+        for ax, (sym, unit, title) in zip(axes, INPUT_AXES, strict=True):
+            key = f"tau_{sym}"
             for i, (s, info, c) in enumerate(data):
                 if _has(s, key):
-                    _plot_t(
-                        ax, s["t"], s[key], color=c, linewidth=1.0, zorder=z(i), label=_label(info)
-                    )
-            limits = [_float(info, lkey) for _, info, _ in data]
+                    _plot_t(ax, s["t"], s[key], color=c, linewidth=1.0, zorder=_z(i, n),
+                            label=_label(info))  # fmt: skip
+            limits = [_float(info, f"{key}_max") for _, info, _ in data]
             distinct = sorted({lim for lim in limits if lim is not None})
             if len(distinct) == 1:
                 _limit_lines(ax, distinct[0], unit)
@@ -716,9 +699,11 @@ def compare_figures(
         _finish_time_axes(axes, t_span)
         _save(fig, outdir / "compare_inputs.png", written)
 
-    # the controllers' own figures (CT: the disturbance observer, Figures 5 / 9); the
-    # catch-all controller.png of each run is not overlaid (its signals differ by controller)
-    figures: dict[str, list[str]] = {}  # figure -> panel keys, in first-seen order
+
+def _compared_panels(data: Runs) -> tuple[dict[str, list[str]], dict[str, str]]:
+    """({figure: its panel keys, in first-seen order}, {figure: its title}) of the panels of
+    the runs' controllers that some run has signals for."""
+    figures: dict[str, list[str]] = {}
     titles: dict[str, str] = {}
     for s, info, _ in data:
         schema = _schema(info)
@@ -729,29 +714,41 @@ def compare_figures(
                 if p.key not in keys:
                     keys.append(p.key)
                 titles.setdefault(p.figure, p.figure_title or p.figure)
+    return figures, titles
+
+
+def _compare_controller_figures(
+    data: Runs, t_span: np.ndarray, outdir: Path, written: list[Path]
+) -> None:
+    """The controllers' own figures (CT: the disturbance observer, Figures 5 / 9); the
+    catch-all controller.png of each run is not overlaid (its signals differ by controller)."""
+    figures, titles = _compared_panels(data)
     for figure, keys in figures.items():
         with _figure(len(keys), height=max(FIGSIZE[1], 2.2 * len(keys))) as (fig, axes):
             for ax, key in zip(axes, keys, strict=True):
-                title, units = key, set()
-                for i, (s, info, c) in enumerate(data):
-                    schema = _schema(info)
-                    panel = schema.panel(key)
-                    own = (*schema.extra, *schema.environment_signals)
-                    sigs = [g for g in own if g.panel == key and _has(s, g.name)]
-                    if panel is None or not sigs:
-                        continue
-                    title = panel.title
-                    units |= {g.unit for g in sigs if g.unit}
-                    for k, sig in enumerate(_truth_first(sigs)):
-                        y = wrap_angles(s[sig.name]) if sig.angle else s[sig.name]
-                        style = _style(sig, k, color=c)
-                        zorder = z(i) + (0.0 if sig.style == "truth" else 0.5 / (n + 1))
-                        name = f"{_label(info)} {_tex(sig.label)}"
-                        _plot_t(ax, s["t"], y, zorder=zorder, label=name, **style)
-                ax.set_ylabel(f"[{', '.join(sorted(units))}]" if units else "")
-                ax.set_title(title)
+                _compare_panel(ax, data, key)
             fig.suptitle(titles[figure][:1].upper() + titles[figure][1:])
             _finish_time_axes(axes, t_span)
             _save(fig, outdir / f"compare_{figure}.png", written)
 
-    return written
+
+def _compare_panel(ax: Axes, data: Runs, key: str) -> None:
+    """Panel ``key`` of every run that has it, each in its colour (true values thin)."""
+    title, units, n = key, set(), len(data)
+    for i, (s, info, c) in enumerate(data):
+        schema = _schema(info)
+        panel = schema.panel(key)
+        own = (*schema.extra, *schema.environment_signals)
+        sigs = [g for g in own if g.panel == key and _has(s, g.name)]
+        if panel is None or not sigs:
+            continue
+        title = panel.title
+        units |= {g.unit for g in sigs if g.unit}
+        for k, sig in enumerate(_truth_first(sigs)):
+            y = wrap_angles(s[sig.name]) if sig.angle else s[sig.name]
+            style = _style(sig, k, color=c)
+            zorder = _z(i, n) + (0.0 if sig.style == "truth" else 0.5 / (n + 1))
+            name = f"{_label(info)} {_tex(sig.label)}"
+            _plot_t(ax, s["t"], y, zorder=zorder, label=name, **style)
+    ax.set_ylabel(f"[{', '.join(sorted(units))}]" if units else "")
+    ax.set_title(title)
