@@ -13,7 +13,10 @@ import contextlib
 import dataclasses
 import errno
 import os
+import queue
+import shutil
 import sys
+import threading
 import uuid
 from pathlib import Path
 
@@ -81,66 +84,65 @@ def progress_printer(total: float, quiet: bool):
 
 
 def simulate_into(
-    scenario, out: Path, *, record: bool, quiet: bool, stop=None, own: Owned | None = None
-) -> dict:
+    scenario, out: Path, *, record: bool, quiet: bool, stop=None, own: Owned | None = None,
+    alongside: bool | None = None,
+) -> dict:  # fmt: skip
     """Run ``scenario`` writing every output into ``out``; returns its metrics.
 
     The samples stream to the CSV, the recording, the metrics' reduction and the figures'
-    decimation (:mod:`auv_mj.outputs`): memory does not grow with ``t_end``. Then the
-    figures, the recording's end, and ``metrics.json`` last, only when everything else is
-    written. A run that diverges, is interrupted or fails inside the simulation still finishes
-    every file, with that status; ``stop()`` true after the simulation ended (a signal while
-    the outputs are written) skips what is not written yet and gives status ``interrupted``.
-    Any other failure (a sink raising, e.g. a full disk) propagates, leaving the files being
-    written as ``*.partial`` and no ``metrics.json``. ``own`` (:mod:`auv_mj.outdir`) records
-    every file written, for the folder's manifest.
+    decimation (:mod:`auv_mj.outputs`): memory does not grow with ``t_end``. The CSV and the
+    recording are written on a thread of their own (:class:`RunSinks`) while the compiled loop
+    steps without the GIL; the figures are drawn by a child process started now
+    (:class:`auv_mj.viz.figure_process.FigureProcess`) when ``alongside`` (default: when this
+    process has not imported matplotlib, whose import the child then takes off the run's
+    path), else here. Then the recording's end, and ``metrics.json`` last, only when
+    everything else is written. A run that diverges, is interrupted or fails inside the
+    simulation still finishes every file, with that status; ``stop()`` true after the
+    simulation ended (a signal while the outputs are written) skips what is not written yet
+    and gives status ``interrupted``. Any other failure (a sink raising, e.g. a full disk)
+    propagates, leaving the files being written as ``*.partial`` and no ``metrics.json``.
+    ``own`` (:mod:`auv_mj.outdir`) records every file written, for the folder's manifest.
     """
+    # numpy's modules, deferred as the CLI's other imports: `auv-mj --version` needs none
     from auv_mj import outputs
-    from auv_mj.simulation import SimulationError, expected_rows, run, schema_for
+    from auv_mj.viz.figure_process import FigureProcess
 
     stop = stop or (lambda: False)
     note = own.add if own is not None else (lambda *paths: None)
     if own is not None:  # what a write killed at any moment may leave behind
         own.plan(*(out / n for n in RUN_OUTPUTS if record or n != "recording.rrd"))
+    if alongside is None:
+        alongside = "matplotlib" not in sys.modules
+    drawer = FigureProcess() if alongside else None
+    try:
+        values = _write_outputs(scenario, out, record, quiet, stop, note, drawer)
+    finally:
+        if drawer is not None:
+            drawer.close()
+    with final_write():  # last: the run's outputs are complete, and say how it ended
+        outputs.write_metrics(out / "metrics.json", values)
+    note(out / "metrics.json")
+    return values
+
+
+def _write_outputs(scenario, out: Path, record: bool, quiet: bool, stop, note, drawer) -> dict:
+    """Every output of :func:`simulate_into` but ``metrics.json``; returns the metrics. The
+    child ``drawer`` (None: draw here) draws while the CSV and the recording are finished."""
+    from auv_mj import outputs
+
     outputs.write_atomic(out / "scenario.toml", scenario.to_toml())
     note(out / "scenario.toml")
-    names = schema_for(scenario).names
-    csv = outputs.CsvStream(out / "timeseries.csv", names)
-    figure_series = outputs.FigureSeries(names, expected_rows(scenario))
-    sinks = [csv, figure_series]
-    recorder = None
-    rrd = out / "recording.rrd"
-    rrd_partial = partial_path(rrd)
     info = run_info(scenario)
+    sinks = RunSinks(scenario, out, info if record else None)
+    started = False  # the child drawing the figures, into figures.partial
     try:
-        if record:
-            from auv_mj.viz.recording import RunRecorder
-
-            recorder = RunRecorder(
-                reserve(rrd_partial), info, recording_id=recording_id(scenario.to_toml())
-            )
-            recorder.set_scenario(scenario.to_toml())
-            sinks.append(recorder.log_block)
-
-        def sink(block):
-            for s in sinks:
-                s(block)
-
-        try:
-            with interruptible():  # user code runs in the loop: a signal ends it within a second
-                result = run(
-                    scenario, sink=sink, progress=progress_printer(scenario.t_end, quiet),
-                    stop=stop,
-                )  # fmt: skip
-        except SimulationError as exc:  # keep what was simulated, status "error"
-            result = exc.result
-        except KeyboardInterrupt:  # while the run was being set up (compiling, loading)
-            if not stop():
-                raise
-            result = interrupted_at_start(scenario)
-        csv.close()
-        note(out / "timeseries.csv")
+        result = _simulate(scenario, sinks, quiet, stop)
         late = stop() and result.status == "ok"  # a signal after the simulation ended
+        if drawer is not None and not late and sinks.failure is None:
+            drawer.start(sinks.figure_series.series(), info, fresh_dir(out / "figures.partial"))
+            started = True
+        sinks.close()
+        note(out / "timeseries.csv")
         if late:
             result = dataclasses.replace(
                 result,
@@ -148,38 +150,166 @@ def simulate_into(
                 message="interrupted after the simulation had finished: figures not written",
             )
         else:
-            from auv_mj.viz.figures import run_figures
-
-            figures = fresh_dir(out / "figures.partial")
-            with warnings_as_lines():
-                run_figures(figure_series.series(), info, figures)
-            note(*publish_dir(figures, out / "figures"))
-            if stop() and result.status == "ok":
-                result = dataclasses.replace(
-                    result,
-                    status="interrupted",
-                    message="interrupted while the figures were written, after the simulation "
-                    "had finished (every output is complete)",
-                )
+            result = _figures(result, sinks.figure_series, info, out, stop, note, drawer)
         values = outputs.metrics(result)
-        if recorder is not None:
-            recorder.finish(outputs.without_timing(values), status=result.status)
-            os.replace(rrd_partial, rrd)
-            note(rrd)
+        if sinks.finish_recording(outputs.without_timing(values), result.status):
+            note(out / "recording.rrd")
     except BaseException as exc:
-        csv.abort()
-        if recorder is not None:  # close the .partial recording cleanly if it still can
-            with contextlib.suppress(Exception):
-                recorder.finish(None, status=f"error: {type(exc).__name__}: {exc}")
+        sinks.abort(exc)
+        if started:  # outputs failed: the figures are abandoned, as if never started
+            drawer.close()
+            shutil.rmtree(out / "figures.partial", ignore_errors=True)
         if isinstance(exc, Exception) and _disk_full(out):
             # a writer that reports a full disk in its own words (Rerun's file sink says only
             # that its thread stopped): say what happened
             raise OSError(errno.ENOSPC, f"No space left on device for {out}") from exc
         raise
-    with final_write():  # last: the run's outputs are complete, and say how it ended
-        outputs.write_metrics(out / "metrics.json", values)
-    note(out / "metrics.json")
     return values
+
+
+def _simulate(scenario, sinks: RunSinks, quiet: bool, stop):
+    """The run's :class:`auv_mj.simulation.RunResult`, its blocks handed to ``sinks``; a
+    failure inside the simulation keeps what was simulated (status ``error``), a signal
+    while the run is set up gives an empty run (status ``interrupted``)."""
+    from auv_mj.simulation import SimulationError, run
+
+    try:
+        with interruptible():  # user code runs in the loop: a signal ends it within a second
+            return run(
+                scenario, sink=sinks, progress=progress_printer(scenario.t_end, quiet), stop=stop
+            )
+    except SimulationError as exc:  # keep what was simulated, status "error"
+        return exc.result
+    except KeyboardInterrupt:  # while the run was being set up (compiling, loading)
+        if not stop():
+            raise
+        return interrupted_at_start(scenario)
+
+
+def _figures(result, figure_series, info, out: Path, stop, note, drawer):
+    """The run's figures, in ``out/figures.partial`` then ``out/figures``: those ``drawer``
+    (a :class:`~auv_mj.viz.figure_process.FigureProcess`) was started on, or drawn here
+    when it is None. Returns ``result``, marked ``interrupted`` if a signal came while they
+    were drawn."""
+    with warnings_as_lines():
+        if drawer is None or not drawer.started:
+            from auv_mj.viz.figures import run_figures  # matplotlib: only when drawn here
+
+            run_figures(figure_series.series(), info, fresh_dir(out / "figures.partial"))
+        else:
+            drawer.finish()
+    note(*publish_dir(out / "figures.partial", out / "figures"))
+    if stop() and result.status == "ok":
+        return dataclasses.replace(
+            result,
+            status="interrupted",
+            message="interrupted while the figures were written, after the simulation "
+            "had finished (every output is complete)",
+        )
+    return result
+
+
+class RunSinks:
+    """The streamed outputs of one run, as :func:`auv_mj.simulation.run`'s ``sink``:
+    ``timeseries.csv`` and (given ``info``) ``recording.rrd``, written in block order on a
+    thread of their own, and the figures' series, kept on the caller's thread.
+
+    The compiled loop releases the GIL while it steps, so the CSV's text and the recording's
+    columns are made while the next block is simulated. The recorder (and Rerun's import) is
+    made on that thread with the first block, once the run has done its own imports. A write
+    that fails is raised by the next block handed over (the simulation then stops with an
+    :class:`auv_mj.simulation.OutputError`) or by :meth:`close`; nothing is written after it.
+    At most :data:`QUEUED_BLOCKS` blocks wait, so memory stays bounded.
+    """
+
+    def __init__(self, scenario, out: Path, info: dict | None):
+        from auv_mj import outputs
+        from auv_mj.simulation import expected_rows, schema_for
+
+        names = schema_for(scenario).names
+        self.csv = outputs.CsvStream(out / "timeseries.csv", names)
+        self.figure_series = outputs.FigureSeries(names, expected_rows(scenario))
+        self.recorder = None
+        self._rrd = out / "recording.rrd"
+        self._recording = None
+        if info is not None:
+            self._recording = (reserve(partial_path(self._rrd)), info, scenario.to_toml())
+        self._queue: queue.Queue = queue.Queue(maxsize=QUEUED_BLOCKS)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._write, name="auv-mj outputs", daemon=True)
+        self._thread.start()
+
+    @property
+    def failure(self) -> BaseException | None:
+        """The failure of a write so far, if one failed."""
+        return self._error
+
+    def __call__(self, block) -> None:
+        if self._error is not None:
+            raise self._error
+        self.figure_series(block)
+        self._queue.put(block)
+
+    def _write(self) -> None:
+        while (block := self._queue.get()) is not _END:
+            if self._error is None:
+                try:
+                    self._start_recording()
+                    self.csv(block)
+                    if self.recorder is not None:
+                        self.recorder.log_block(block)
+                except BaseException as exc:  # raised on the run's thread
+                    self._error = exc
+
+    def _start_recording(self) -> None:
+        if self._recording is None:
+            return
+        from auv_mj.viz.recording import RunRecorder  # Rerun: 0.4 s to import, on this thread
+
+        path, info, toml = self._recording
+        self._recording = None
+        self.recorder = RunRecorder(path, info, recording_id=recording_id(toml))
+        self.recorder.set_scenario(toml)
+
+    def _join(self) -> None:
+        if self._thread.is_alive():
+            self._queue.put(_END)
+            self._thread.join()
+
+    def close(self) -> None:
+        """Every block written, the CSV renamed into place; raises a write's failure."""
+        self._join()
+        if self._error is None:
+            try:
+                self._start_recording()  # a run that logged no block still records
+            except BaseException as exc:
+                self._error = exc
+        if self._error is not None:
+            raise self._error
+        self.csv.close()
+
+    def finish_recording(self, metrics: dict, status: str) -> bool:
+        """End the recording with the run's ``metrics`` and ``status`` and rename it into
+        place; False when the run records nothing."""
+        if self.recorder is None:
+            return False
+        self.recorder.finish(metrics, status=status)
+        os.replace(partial_path(self._rrd), self._rrd)
+        return True
+
+    def abort(self, exc: BaseException) -> None:
+        """After a failure: the writes stopped, the files left as ``*.partial``, the
+        recording closed cleanly if it still can be."""
+        self._join()
+        self.csv.abort()
+        if self.recorder is not None:
+            with contextlib.suppress(Exception):
+                self.recorder.finish(None, status=f"error: {type(exc).__name__}: {exc}")
+
+
+QUEUED_BLOCKS = 4
+"""Blocks handed over and not yet written, at most (each ``BLOCK_ROWS`` rows)."""
+_END = object()  # the end of the blocks, for the writing thread
 
 
 def recording_id(scenario_toml: str) -> str:

@@ -394,18 +394,22 @@ def _stopwatches(parts: Sequence[tuple[str, object, str]]) -> Iterator[dict[str,
 
 
 OUTPUT_PARTS = {
-    "csv": "timeseries.csv (streamed, then renamed)",
+    "csv": "timeseries.csv (streamed on the writing thread, then renamed)",
     "decimation": "decimation for the figures (streamed)",
-    "recording": "recording.rrd (Rerun, streamed)",
+    "recording": "recording.rrd (Rerun, streamed on the writing thread)",
     "metrics": "metrics.json",
-    "figures": "figures (5 PNG, matplotlib)",
+    "figures": "figures (5 PNG, matplotlib, drawn in this process)",
+    "loop": "the rest on the run's thread: set-up, the closed loop, waiting for the writing thread",
+    "total": "simulate_into, whole",
 }
 
 
 def outputs_breakdown(sc: Scenario) -> dict[str, float]:
-    """One ``auv_mj.runner.simulate_into`` run with a stopwatch around each output's calls
-    (s, keyed as :data:`OUTPUT_PARTS`; "total" the whole call, "loop" the rest: the closed
-    loop and the hand-over of its blocks)."""
+    """One ``auv_mj.runner.simulate_into`` run, its figures drawn in this process
+    (``alongside=False``), with a stopwatch around each output's calls (s, keyed as
+    :data:`OUTPUT_PARTS`; "total" the whole call). The CSV and the recording are written on
+    the run's writing thread (``runner.RunSinks``) while the loop steps, so their times
+    overlap the loop's: "loop" is the total less the parts on the run's own thread."""
     from auv_mj.viz import figures
     from auv_mj.viz.recording import RunRecorder
 
@@ -424,11 +428,12 @@ def outputs_breakdown(sc: Scenario) -> dict[str, float]:
         out = Path(tmp) / "out"
         out.mkdir()
         t0 = time.perf_counter()
-        values = runner.simulate_into(sc, out, record=True, quiet=True)
+        values = runner.simulate_into(sc, out, record=True, quiet=True, alongside=False)
         total = time.perf_counter() - t0
     if values.get("status") != "ok":
         raise RuntimeError(f"simulate_into: {values.get('status')}")
-    return {**spent, "loop": total - sum(spent.values()), "total": total}
+    own = sum(spent[k] for k in ("decimation", "metrics", "figures"))
+    return {**spent, "loop": total - own, "total": total}
 
 
 # --- the table --------------------------------------------------------------------------------

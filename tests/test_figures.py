@@ -268,3 +268,75 @@ def test_legends_write_every_symbol_as_mathtext():
         for sig in controllers.get(kind).schema().signals:
             plain = re.sub(r"\$[^$]*\$", "", _tex(sig.label))
             assert not re.search(r"\b(tau|Delta|eta|psi)_\w", plain), (kind, sig.label)
+
+
+# --- the figures drawn alongside the run, in a child process ----------------------------------
+
+
+def test_the_child_process_draws_the_bytes_this_process_draws_and_passes_its_warnings(tmp_path):
+    from auv_mj.viz.figure_process import FigureProcess
+
+    s, info = make_run("ct", n=6000)
+    del s["u"], s["v"], s["r"]  # velocities.png skipped: its warning must reach this process
+    with pytest.warns(RuntimeWarning, match="velocities.png"):
+        here = run_figures(s, info, tmp_path / "here")
+    child = FigureProcess()
+    child.start(s, info, tmp_path / "child")
+    with pytest.warns(RuntimeWarning, match="velocities.png"):
+        paths = child.finish()
+    assert child.drawn_by == "child"  # not the fallback: the child really drew them
+    assert [p.name for p in paths] == [p.name for p in here]
+    assert {p.name for p in here} == RUN_FILES - {"velocities.png"} | {"disturbance.png"}
+    for a, b in zip(here, paths, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_the_request_carries_the_exact_doubles_and_schema_and_every_key_the_figures_read(
+    tmp_path,
+):
+    from auv_mj.viz.figure_process import FIGURE_INFO, decode_request, encode_request
+
+    s, info = make_run("smc", n=50)
+    s["x"][3] = np.nan
+    s["tau_u"][7] = np.inf
+    header, data = encode_request(s, {**info, "other": object()}, Path("somewhere"))
+    series, back, folder = decode_request(header, data)
+    assert folder == Path("somewhere") and set(series) == set(s)
+    for key, value in s.items():
+        assert series[key].tobytes() == value.tobytes(), key
+    assert back == {k: v for k, v in info.items() if k in FIGURE_INFO}
+    assert back["schema"] == info["schema"]
+    # what run_figures reads of info is what the request carries
+    read = set()
+
+    class Watched(dict):
+        def get(self, key, default=None):
+            read.add(key)
+            return super().get(key, default)
+
+        def __getitem__(self, key):
+            read.add(key)
+            return super().__getitem__(key)
+
+    ct, ct_info = make_run("ct", n=50)
+    run_figures(ct, Watched(ct_info), tmp_path)
+    assert read <= set(FIGURE_INFO), read - set(FIGURE_INFO)
+    # a current's velocity function cannot travel: the request is refused (drawn here)
+    assert encode_request(s, {**info, "current": {"velocity": len}}, Path(".")) is None
+
+
+def test_a_failure_in_the_child_is_the_failure_of_drawing_here(tmp_path):
+    from auv_mj.viz.figure_process import FigureProcess
+
+    child = FigureProcess()
+    child.start({"x": np.zeros(3)}, {"label": "bad"}, tmp_path)  # no 't': run_figures raises
+    with pytest.raises(KeyError, match="'t'"):
+        child.finish()
+    assert child.drawn_by == "here"
+    # what the child cannot be given is drawn here, and the child is ended unused
+    s, info = make_run("ct", n=500)
+    child = FigureProcess()
+    current = {"label": "uniform", "spatial": False,
+               "velocity": lambda t, x, y: (np.full_like(x, 0.1), np.zeros_like(y))}  # fmt: skip
+    child.start(s, {**info, "current": current}, tmp_path / "current")
+    assert child.finish() and child.drawn_by == "here"
