@@ -49,6 +49,7 @@ from auv_mj.cli_shared import (
     columns,
     end_program,
     engine_override,
+    without_rendering,
 )
 from auv_mj.errors import (
     EXIT_DIVERGED,
@@ -215,7 +216,7 @@ def _summary(values: dict, out: Path, settling: str = "eta_e2_settling_time") ->
 
 
 def _tracking(values: dict) -> str:
-    """", tracking: lost (...)" for a run that ended far off its path (outputs.tracking)."""
+    """ ", tracking: lost (...)" for a run that ended far off its path (outputs.tracking)."""
     if values.get("tracking") != "lost":
         return ""
     return (
@@ -519,8 +520,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def entry() -> None:
     """The ``auv-mj`` program: :func:`main`, then exit with its status
-    (:func:`auv_mj.cli_shared.end_program`)."""
+    (:func:`auv_mj.cli_shared.end_program`). No command renders with MuJoCo, so its OpenGL
+    platform is not loaded (:func:`auv_mj.cli_shared.without_rendering`)."""
     program_signals()
+    without_rendering()
     end_program(main())
 
 

@@ -2,7 +2,7 @@
 argument parser, the flags that mean the same everywhere, and text columns for the listings.
 
 - :func:`end_program` ends the program without the interpreter's teardown once the command
-  is done.
+  is done; :func:`without_rendering` keeps MuJoCo's OpenGL platform out of it.
 - Errors, argparse's included, read ``auv-mj: error: ...`` whichever subcommand raised them
   (:class:`Parser`; :func:`auv_mj.errors.guarded` is called with :data:`PROG`).
 - ``--out DIR``, ``--force`` and ``--quiet`` (:func:`add_output_flags`) and ``--engine
@@ -94,6 +94,16 @@ def columns(rows: Sequence[Sequence[str]], gap: str = "  ") -> str:
         cells = [c.ljust(widths[i]) for i, c in enumerate(r[:-1])] + list(r[-1:])
         lines.append(gap.join(cells).rstrip())
     return "\n".join(lines)
+
+
+def without_rendering() -> None:
+    """``MUJOCO_GL=disable`` for this program unless the user set ``MUJOCO_GL``: no
+    ``auv-mj`` command renders (the renderer is the Gymnasium environment's, auv_mj.envs), and
+    MuJoCo's Python bindings otherwise import their OpenGL platform (glfw and cffi) with
+    ``mujoco``, 0.1 to 0.2 s of every run on the project's 2-core machine (docs/performance.md,
+    "The whole command"). Set once, first thing: the bindings read it when they are imported,
+    and the processes the program starts (sweep workers, the figures' child) inherit it."""
+    os.environ.setdefault("MUJOCO_GL", "disable")
 
 
 def end_program(status: int) -> NoReturn:

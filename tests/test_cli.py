@@ -175,3 +175,42 @@ def test_tracking_is_judged_on_the_last_window_of_a_long_enough_run():
     assert outputs.tracking(outputs.TRACKING_LOST_ABOVE, 628.0) == "tracking"
     assert outputs.tracking(50.0, 2 * outputs.METRICS_WINDOW - 1) is None  # still converging
     assert outputs.tracking(None, 628.0) is None and outputs.tracking(math.nan, 628.0) is None
+
+
+def test_the_program_leaves_mujocos_opengl_platform_out_unless_the_user_set_one(monkeypatch):
+    import os
+
+    from auv_mj.cli_shared import without_rendering
+
+    code = (
+        "import sys; from auv_mj.cli_shared import without_rendering; without_rendering()\n"
+        "import mujoco; print('glfw' in sys.modules)"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.split() == ["False"], done.stderr
+    monkeypatch.setenv("MUJOCO_GL", "egl")  # the user's choice is kept
+    without_rendering()
+    assert os.environ["MUJOCO_GL"] == "egl"
+
+
+def test_figures_drawn_alongside_or_here_and_a_threaded_writer_give_the_same_files(tmp_path):
+    from auv_mj.runner import simulate_into
+    from auv_mj.scenario import load
+
+    scenario = load("case1", [("t_end", 30.0)])
+    folders = {how: tmp_path / how for how in ("alongside", "here")}
+    values = {}
+    for how, out in folders.items():
+        out.mkdir()
+        values[how] = simulate_into(
+            scenario, out, record=True, quiet=True, alongside=how == "alongside"
+        )
+    assert values["alongside"]["status"] == values["here"]["status"] == "ok"
+    files = {how: sorted(p.relative_to(f) for p in f.rglob("*") if p.is_file())
+             for how, f in folders.items()}  # fmt: skip
+    assert files["alongside"] == files["here"] and len(files["here"]) == 9
+    for name in files["here"]:
+        if name.suffix in (".png", ".csv", ".toml"):
+            a, b = (f / name for f in folders.values())
+            assert a.read_bytes() == b.read_bytes(), name
