@@ -65,7 +65,7 @@ from auv_mj.errors import (
     warn,
     warnings_as_lines,
 )
-from auv_mj.runner import RUN_OUTPUTS, publish_dir, run_info, simulate_into
+from auv_mj.runner import RUN_OUTPUTS, figures_alongside, publish_dir, run_info, simulate_into
 from auv_mj.textio import fresh_dir, partial_path, reserve
 from auv_mj.usercode import check_contract
 
@@ -274,13 +274,15 @@ def cmd_run(args) -> int:
         check_ct(scenario, f"run --analyze: scenario {scenario.name}")
         names += OUTPUTS
     out = args.out or Path("runs") / scenario.name
+    alongside = figures_alongside()  # an environment variable, checked before any output
     report = None
     with outdir.owned(out, "run", force=args.force, outputs=names) as own:
         if stopped():
             raise KeyboardInterrupt
         values = simulate_into(
-            scenario, out, record=not args.no_record, quiet=args.quiet, stop=stopped, own=own
-        )
+            scenario, out, record=not args.no_record, quiet=args.quiet, stop=stopped, own=own,
+            alongside=alongside,
+        )  # fmt: skip
         if args.analyze and not stopped():
             from auv_mj.analysis import analyze_folder
 
@@ -351,6 +353,7 @@ def cmd_compare(args) -> int:
         else:
             resolved.append(("run", _resolve(source, overrides)))
             _check_user_parts(resolved[-1][1])
+    alongside = figures_alongside()  # an environment variable, checked before any output
     names = [item[0].name if how == "load" else item.name for how, item in resolved]
     out = args.out or Path("runs") / ("compare-" + "-".join(names))
     runs, table = [], []
@@ -368,8 +371,9 @@ def cmd_compare(args) -> int:
                 sub = out / item.name
                 sub.mkdir(exist_ok=True)
                 values = simulate_into(
-                    item, sub, record=False, quiet=args.quiet, stop=stopped, own=own
-                )
+                    item, sub, record=False, quiet=args.quiet, stop=stopped, own=own,
+                    alongside=alongside,
+                )  # fmt: skip
                 _report(values, sub)
                 scenario, series, values = _load_run(sub)
             runs.append((series, run_info(scenario)))

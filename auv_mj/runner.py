@@ -20,7 +20,7 @@ import threading
 import uuid
 from pathlib import Path
 
-from auv_mj.errors import final_write, interruptible, warnings_as_lines
+from auv_mj.errors import InputError, final_write, interruptible, warnings_as_lines
 from auv_mj.outdir import Owned
 from auv_mj.textio import fresh_dir, partial_path, reserve
 
@@ -93,13 +93,12 @@ def simulate_into(
     decimation (:mod:`auv_mj.outputs`): memory does not grow with ``t_end``. The CSV and the
     recording are written on a thread of their own (:class:`RunSinks`) while the compiled loop
     steps without the GIL; the figures are drawn by a child process started now
-    (:class:`auv_mj.viz.figure_process.FigureProcess`) when ``alongside`` (default: when this
-    process has not imported matplotlib, whose import the child then takes off the run's
-    path), else here. Then the recording's end, and ``metrics.json`` last, only when
-    everything else is written. A run that diverges, is interrupted or fails inside the
-    simulation still finishes every file, with that status; ``stop()`` true after the
-    simulation ended (a signal while the outputs are written) skips what is not written yet
-    and gives status ``interrupted``. Any other failure (a sink raising, e.g. a full disk)
+    (:class:`auv_mj.viz.figure_process.FigureProcess`) when ``alongside`` (default:
+    :func:`figures_alongside`), else here. Then the recording's end, and ``metrics.json``
+    last, only when everything else is written. A run that diverges, is interrupted or fails
+    inside the simulation still finishes every file, with that status; ``stop()`` true after
+    the simulation ended (a signal while the outputs are written) skips what is not written
+    yet and gives status ``interrupted``. Any other failure (a sink raising, e.g. a full disk)
     propagates, leaving the files being written as ``*.partial`` and no ``metrics.json``.
     ``own`` (:mod:`auv_mj.outdir`) records every file written, for the folder's manifest.
     """
@@ -112,7 +111,7 @@ def simulate_into(
     if own is not None:  # what a write killed at any moment may leave behind
         own.plan(*(out / n for n in RUN_OUTPUTS if record or n != "recording.rrd"))
     if alongside is None:
-        alongside = "matplotlib" not in sys.modules
+        alongside = figures_alongside()
     drawer = FigureProcess() if alongside else None
     try:
         values = _write_outputs(scenario, out, record, quiet, stop, note, drawer)
@@ -125,6 +124,27 @@ def simulate_into(
     return values
 
 
+FIGURES_ENV = "AUV_MJ_FIGURES"
+FIGURES_CHOICES = ("auto", "alongside", "here")
+
+
+def figures_alongside() -> bool:
+    """Whether a run's figures are drawn by a child process (:envvar:`AUV_MJ_FIGURES`:
+    ``alongside``, ``here``, or ``auto``, the default): ``auto`` draws alongside when this
+    process has not imported matplotlib (the child takes its import, about 0.4 s, off the
+    run's path; a process that has it drawn here) and a core is free (the load average below
+    the cores this process may use, less one: the child costs about 0.5 s of CPU, which only
+    pays off on a core nobody else needs; docs/performance.md). An InputError for another
+    value."""
+    mode = os.environ.get(FIGURES_ENV, "auto").strip().lower() or "auto"
+    if mode not in FIGURES_CHOICES:
+        raise InputError(f"{FIGURES_ENV}={mode!r}: must be one of {', '.join(FIGURES_CHOICES)}")
+    if mode != "auto":
+        return mode == "alongside"
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return "matplotlib" not in sys.modules and os.getloadavg()[0] <= (cores or 1) - 1
+
+
 def _write_outputs(scenario, out: Path, record: bool, quiet: bool, stop, note, drawer) -> dict:
     """Every output of :func:`simulate_into` but ``metrics.json``; returns the metrics. The
     child ``drawer`` (None: draw here) draws while the CSV and the recording are finished."""
@@ -133,6 +153,8 @@ def _write_outputs(scenario, out: Path, record: bool, quiet: bool, stop, note, d
     outputs.write_atomic(out / "scenario.toml", scenario.to_toml())
     note(out / "scenario.toml")
     info = run_info(scenario)
+    if drawer is not None:
+        drawer.prepare(info)  # the child warms up with it while the run sets up and steps
     sinks = RunSinks(scenario, out, info if record else None)
     started = False  # the child drawing the figures, into figures.partial
     try:

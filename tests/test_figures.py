@@ -291,22 +291,28 @@ def test_the_child_process_draws_the_bytes_this_process_draws_and_passes_its_war
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
-def test_the_request_carries_the_exact_doubles_and_schema_and_every_key_the_figures_read(
+def test_the_messages_carry_the_exact_doubles_and_schema_and_every_key_the_figures_read(
     tmp_path,
 ):
-    from auv_mj.viz.figure_process import FIGURE_INFO, decode_request, encode_request
+    from auv_mj.viz.figure_process import (
+        FIGURE_INFO,
+        decode_info,
+        decode_series,
+        encode_info,
+        encode_series,
+    )
 
     s, info = make_run("smc", n=50)
     s["x"][3] = np.nan
     s["tau_u"][7] = np.inf
-    header, data = encode_request(s, {**info, "other": object()}, Path("somewhere"))
-    series, back, folder = decode_request(header, data)
-    assert folder == Path("somewhere") and set(series) == set(s)
+    series, folder = decode_series(*encode_series(s, Path("somewhere")))
+    assert folder == Path("somewhere") and list(series) == list(s)
     for key, value in s.items():
         assert series[key].tobytes() == value.tobytes(), key
+    back = decode_info(encode_info({**info, "other": object()}))
     assert back == {k: v for k, v in info.items() if k in FIGURE_INFO}
     assert back["schema"] == info["schema"]
-    # what run_figures reads of info is what the request carries
+    # what run_figures reads of info is what the message carries
     read = set()
 
     class Watched(dict):
@@ -321,8 +327,17 @@ def test_the_request_carries_the_exact_doubles_and_schema_and_every_key_the_figu
     ct, ct_info = make_run("ct", n=50)
     run_figures(ct, Watched(ct_info), tmp_path)
     assert read <= set(FIGURE_INFO), read - set(FIGURE_INFO)
-    # a current's velocity function cannot travel: the request is refused (drawn here)
-    assert encode_request(s, {**info, "current": {"velocity": len}}, Path(".")) is None
+    # a current's velocity function cannot travel (the figures are then drawn here)
+    assert encode_info({**info, "current": {"velocity": len}}) is None
+
+
+def test_warm_up_changes_no_byte_of_the_figures_drawn_after_it(tmp_path):
+    s, info = make_run("ct", n=3000)
+    first = run_figures(s, info, tmp_path / "first")
+    figures.warm_up(info)
+    again = run_figures(s, info, tmp_path / "again")
+    for a, b in zip(first, again, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
 
 
 def test_a_failure_in_the_child_is_the_failure_of_drawing_here(tmp_path):

@@ -11,11 +11,14 @@ CSV and its recording. The figures are those :func:`auv_mj.viz.figures.run_figur
 the run's own process, byte for byte (tests/test_figures.py): the same function on the same
 arrays, with the same matplotlib.
 
-The two processes talk through the child's stdin and stdout, one message each way, JSON and
-raw doubles (no pickle): the request is a JSON header (the folder, the columns' names and
-length, ``info``'s entries with the schema as its signals' and panels' fields) followed by the
-series as one C-ordered float64 table, so the child draws exactly the parent's doubles; the
-answer is JSON (the paths written and the warnings, or the error). The child ignores SIGINT
+The two processes talk through the child's stdin and stdout in JSON and raw doubles (no
+pickle): first the run's ``info`` (its entries the figures read, the schema as its signals'
+and panels' fields), sent when the run starts, with which the child draws every figure once
+on a few samples while it waits (matplotlib's first figure of a process pays for its fonts,
+its mathtext parser and its labels' layout; :func:`auv_mj.viz.figures.warm_up`); then the
+series, a JSON header (the folder, the columns' names, the rows) and one C-ordered float64
+table, so the child draws exactly the parent's doubles. The answer is JSON (the paths written
+and the warnings, or the error). The child ignores SIGINT
 (a Ctrl-C reaches the whole process group; the run decides what an interruption means) and
 ends when its stdin closes. Whatever goes wrong with the child (it could not start, it died,
 the info holds what JSON cannot carry, e.g. an ocean current's velocity function, or
@@ -29,6 +32,7 @@ import builtins
 import dataclasses
 import json
 import os
+import queue
 import signal
 import struct
 import subprocess
@@ -68,11 +72,10 @@ def _read(stream) -> tuple[dict, bytes] | EOFError:
     return json.loads(text), data
 
 
-def encode_request(series: Mapping, info: Mapping, folder: Path) -> tuple[dict, bytes] | None:
-    """The request for ``run_figures(series, info, folder)`` as (JSON header, raw doubles), or
-    None when ``info`` holds something JSON cannot carry (an ocean current's function)."""
-    names = list(series)
-    table = np.ascontiguousarray(np.column_stack([np.asarray(series[n], float) for n in names]))
+def encode_info(info: Mapping) -> dict | None:
+    """The entries of ``info`` the figures read (:data:`FIGURE_INFO`) as JSON data, the schema
+    as its signals' and panels' fields; None when one of them is something JSON cannot carry
+    (an ocean current's velocity function)."""
     entries: dict[str, object] = {}
     for key in FIGURE_INFO:
         if key not in info:
@@ -85,14 +88,11 @@ def encode_request(series: Mapping, info: Mapping, folder: Path) -> tuple[dict, 
         elif not isinstance(value, str | int | float | None):
             return None
         entries[key] = value
-    header = {"folder": str(folder), "names": names, "rows": table.shape[0], "info": entries}
-    return header, table.tobytes()
+    return {"info": entries}
 
 
-def decode_request(header: Mapping, data: bytes) -> tuple[dict, dict, Path]:
-    """(series, info, folder) of :func:`encode_request`'s message."""
-    names = header["names"]
-    table = np.frombuffer(data, dtype=np.float64).reshape(header["rows"], len(names))
+def decode_info(header: Mapping) -> dict:
+    """The ``info`` of :func:`encode_info`'s message."""
     info = dict(header["info"])
     if isinstance(info.get("schema"), Mapping):
         fields = info["schema"]
@@ -101,7 +101,22 @@ def decode_request(header: Mapping, data: bytes) -> tuple[dict, dict, Path]:
             tuple(Panel(**p) for p in fields["panels"]),
             fields["environment"],
         )
-    return {n: table[:, i] for i, n in enumerate(names)}, info, Path(header["folder"])
+    return info
+
+
+def encode_series(series: Mapping, folder: Path) -> tuple[dict, bytes]:
+    """The request to draw ``series`` into ``folder``: a JSON header (the folder, the columns'
+    names, the rows) and the series as one C-ordered float64 table."""
+    names = list(series)
+    table = np.ascontiguousarray(np.column_stack([np.asarray(series[n], float) for n in names]))
+    return {"folder": str(folder), "names": names, "rows": table.shape[0]}, table.tobytes()
+
+
+def decode_series(header: Mapping, data: bytes) -> tuple[dict, Path]:
+    """(series, folder) of :func:`encode_series`'s message: the very doubles sent."""
+    names = header["names"]
+    table = np.frombuffer(data, dtype=np.float64).reshape(header["rows"], len(names))
+    return {n: table[:, i] for i, n in enumerate(names)}, Path(header["folder"])
 
 
 def _package_root() -> str:
@@ -131,25 +146,44 @@ class FigureProcess:
         except OSError:
             self._proc = None
         self._request: tuple = ()
+        self._info: Mapping | None = None
+        self._prepared = False
         self.started = False
         """True once :meth:`start` was called."""
         self.drawn_by = ""
         """Who drew the figures :meth:`finish` returned: "child" or "here"."""
 
+    def prepare(self, info: Mapping) -> None:
+        """Tell the child the run's ``info`` now: it draws every figure once on a few samples
+        while it waits for the series (:func:`auv_mj.viz.figures.warm_up`). An ``info`` it
+        cannot be given ends the child: the figures are then drawn here."""
+        self._info = info
+        proc = self._proc
+        if proc is None or self._prepared:
+            return
+        self._prepared = True
+        message = encode_info(info)
+        if message is None:  # e.g. a current's velocity function
+            self.close()
+            return
+        try:
+            _send(proc.stdin, message)
+        except OSError:  # the child died
+            self.close()
+
     def start(self, series: Mapping, info: Mapping, folder: Path) -> None:
         """Hand the child ``run_figures(series, info, folder)``; :meth:`finish` waits for it.
         Nothing is drawn yet if the child cannot take it (:meth:`finish` draws here)."""
+        if self._prepared and info is not self._info:
+            self.close()  # warmed up for another run's info: draw here
+        self.prepare(info)
         self._request = (series, info, folder)
         self.started = True
         proc = self._proc
         if proc is None:
             return
-        request = encode_request(series, info, folder)
-        if request is None:  # e.g. a current's velocity function
-            self.close()
-            return
         try:
-            _send(proc.stdin, *request)
+            _send(proc.stdin, *encode_series(series, folder))
             proc.stdin.close()
         except OSError:  # the child died
             self.close()
@@ -211,19 +245,32 @@ def _category(name: str) -> type[Warning]:
 
 
 def main() -> int:
-    """The child: import the figures' modules, wait for the one request, draw, answer."""
+    """The child: import the figures' modules, warm up with the run's info, wait for its
+    series, draw, answer."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # the request is read as it comes (a run that ends before this import is done must not
+    # the messages are read as they come (a run that ends before this import is done must not
     # wait on a full pipe), and decoded once the figures' modules are imported
-    request: list[tuple[dict, bytes] | EOFError] = []
-    reader = threading.Thread(target=lambda: request.append(_read(sys.stdin.buffer)))
-    reader.start()
+    messages: queue.Queue = queue.Queue()
+
+    def read() -> None:
+        for _ in range(2):
+            message = _read(sys.stdin.buffer)
+            messages.put(message)
+            if isinstance(message, EOFError):
+                return
+
+    threading.Thread(target=read, daemon=True).start()
     from auv_mj.viz import figures  # the point of this process: matplotlib, imported early
 
-    reader.join()
-    if isinstance(request[0], EOFError):
+    first = messages.get()
+    if isinstance(first, EOFError):
         return 0  # the run ended before its figures
-    series, info, folder = decode_request(*request[0])
+    info = decode_info(first[0])
+    figures.warm_up(info)
+    second = messages.get()
+    if isinstance(second, EOFError):
+        return 0
+    series, folder = decode_series(*second)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
