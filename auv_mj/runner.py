@@ -153,8 +153,6 @@ def _write_outputs(scenario, out: Path, record: bool, quiet: bool, stop, note, d
     outputs.write_atomic(out / "scenario.toml", scenario.to_toml())
     note(out / "scenario.toml")
     info = run_info(scenario)
-    if drawer is not None:
-        drawer.prepare(info)  # the child warms up with it while the run sets up and steps
     sinks = RunSinks(scenario, out, info if record else None)
     started = False  # the child drawing the figures, into figures.partial
     try:

@@ -331,15 +331,6 @@ def test_the_messages_carry_the_exact_doubles_and_schema_and_every_key_the_figur
     assert encode_info({**info, "current": {"velocity": len}}) is None
 
 
-def test_warm_up_changes_no_byte_of_the_figures_drawn_after_it(tmp_path):
-    s, info = make_run("ct", n=3000)
-    first = run_figures(s, info, tmp_path / "first")
-    figures.warm_up(info)
-    again = run_figures(s, info, tmp_path / "again")
-    for a, b in zip(first, again, strict=True):
-        assert a.read_bytes() == b.read_bytes(), a.name
-
-
 def test_a_failure_in_the_child_is_the_failure_of_drawing_here(tmp_path):
     from auv_mj.viz.figure_process import FigureProcess
 

@@ -9,18 +9,17 @@ auv_mj.viz.figure_process``) when the run starts; it imports matplotlib and
 figures from the series the run hands it when the simulation ends, while the run closes its
 CSV and its recording. The figures are those :func:`auv_mj.viz.figures.run_figures` draws in
 the run's own process, byte for byte (tests/test_figures.py): the same function on the same
-arrays, with the same matplotlib.
+arrays, with the same matplotlib. It costs about as much CPU as drawing here (one more
+interpreter start), so it pays off only on a core nobody else needs:
+:func:`auv_mj.runner.figures_alongside` decides (docs/performance.md has the measurements).
 
 The two processes talk through the child's stdin and stdout in JSON and raw doubles (no
-pickle): first the run's ``info`` (its entries the figures read, the schema as its signals'
-and panels' fields), sent when the run starts, with which the child draws every figure once
-on a few samples while it waits (matplotlib's first figure of a process pays for its fonts,
-its mathtext parser and its labels' layout; :func:`auv_mj.viz.figures.warm_up`); then the
-series, a JSON header (the folder, the columns' names, the rows) and one C-ordered float64
-table, so the child draws exactly the parent's doubles. The answer is JSON (the paths written
-and the warnings, or the error). The child ignores SIGINT
-(a Ctrl-C reaches the whole process group; the run decides what an interruption means) and
-ends when its stdin closes. Whatever goes wrong with the child (it could not start, it died,
+pickle): the run's ``info`` (its entries the figures read, the schema as its signals' and
+panels' fields), then the series, a JSON header (the folder, the columns' names, the rows) and
+one C-ordered float64 table, so the child draws exactly the parent's doubles. The answer is
+JSON (the paths written and the warnings, or the error). The child ignores SIGINT (a Ctrl-C
+reaches the whole process group; the run decides what an interruption means) and ends when
+its stdin closes. Whatever goes wrong with the child (it could not start, it died,
 the info holds what JSON cannot carry, e.g. an ocean current's velocity function, or
 ``run_figures`` raised there), :meth:`FigureProcess.finish` draws in the calling process
 instead, so the outcome, an exception included, is the one of drawing there.
@@ -146,43 +145,25 @@ class FigureProcess:
         except OSError:
             self._proc = None
         self._request: tuple = ()
-        self._info: Mapping | None = None
-        self._prepared = False
         self.started = False
         """True once :meth:`start` was called."""
         self.drawn_by = ""
         """Who drew the figures :meth:`finish` returned: "child" or "here"."""
 
-    def prepare(self, info: Mapping) -> None:
-        """Tell the child the run's ``info`` now: it draws every figure once on a few samples
-        while it waits for the series (:func:`auv_mj.viz.figures.warm_up`). An ``info`` it
-        cannot be given ends the child: the figures are then drawn here."""
-        self._info = info
+    def start(self, series: Mapping, info: Mapping, folder: Path) -> None:
+        """Hand the child ``run_figures(series, info, folder)``; :meth:`finish` waits for it.
+        Nothing is drawn yet if the child cannot take it (:meth:`finish` draws here)."""
+        self._request = (series, info, folder)
+        self.started = True
         proc = self._proc
-        if proc is None or self._prepared:
+        if proc is None:
             return
-        self._prepared = True
         message = encode_info(info)
         if message is None:  # e.g. a current's velocity function
             self.close()
             return
         try:
             _send(proc.stdin, message)
-        except OSError:  # the child died
-            self.close()
-
-    def start(self, series: Mapping, info: Mapping, folder: Path) -> None:
-        """Hand the child ``run_figures(series, info, folder)``; :meth:`finish` waits for it.
-        Nothing is drawn yet if the child cannot take it (:meth:`finish` draws here)."""
-        if self._prepared and info is not self._info:
-            self.close()  # warmed up for another run's info: draw here
-        self.prepare(info)
-        self._request = (series, info, folder)
-        self.started = True
-        proc = self._proc
-        if proc is None:
-            return
-        try:
             _send(proc.stdin, *encode_series(series, folder))
             proc.stdin.close()
         except OSError:  # the child died
@@ -245,8 +226,8 @@ def _category(name: str) -> type[Warning]:
 
 
 def main() -> int:
-    """The child: import the figures' modules, warm up with the run's info, wait for its
-    series, draw, answer."""
+    """The child: import the figures' modules, wait for the run's info and series, draw,
+    answer."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # the messages are read as they come (a run that ends before this import is done must not
     # wait on a full pipe), and decoded once the figures' modules are imported
@@ -266,7 +247,6 @@ def main() -> int:
     if isinstance(first, EOFError):
         return 0  # the run ended before its figures
     info = decode_info(first[0])
-    figures.warm_up(info)
     second = messages.get()
     if isinstance(second, EOFError):
         return 0

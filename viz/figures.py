@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import math
 import re
-import tempfile
 import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -62,7 +61,7 @@ from matplotlib.figure import Figure
 
 from auv_mj.signals import Panel, Schema, Signal, wrap_angles
 
-__all__ = ["MAX_POINTS", "compare_figures", "minmax_indices", "run_figures", "warm_up"]
+__all__ = ["MAX_POINTS", "compare_figures", "minmax_indices", "run_figures"]
 
 DPI = 120
 FIGSIZE = (8.0, 5.0)  # in
@@ -449,22 +448,6 @@ def run_figures(
     else:
         _skip("velocities.png", "no u, v nor r")
     return written
-
-
-def warm_up(info: Mapping[str, object]) -> None:
-    """Draw every figure of a run described by ``info`` once, on three samples of each of its
-    schema's signals, into a folder then deleted. A process's first figures pay for loading
-    their fonts, building matplotlib's mathtext parser and laying out every label once (about
-    a third of the time of Case 1's five figures drawn first in a process, against drawn
-    again: docs/performance.md); a process that waits for a run's series
-    (:mod:`auv_mj.viz.figure_process`) pays it before they arrive. The figures drawn afterwards
-    are the same bytes (tests/test_figures.py)."""
-    samples = np.array([0.0, 1.0, 0.5])
-    series = {name: samples for name in _schema(info).names} | {"t": np.array([0.0, 1.0, 2.0])}
-    with tempfile.TemporaryDirectory(prefix="auv_mj_warm_up_") as folder:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a figure skipped here is no news
-            run_figures(series, info, Path(folder))
 
 
 def _trajectory_figure(s: Series, info: Mapping[str, object], outdir: Path, written: list[Path]):
