@@ -132,10 +132,10 @@ def figures_alongside() -> bool:
     """Whether a run's figures are drawn by a child process (:envvar:`AUV_MJ_FIGURES`:
     ``alongside``, ``here``, or ``auto``, the default): ``auto`` draws alongside when this
     process has not imported matplotlib (the child takes its import, about 0.4 s, off the
-    run's path; a process that has it drawn here) and a core is free (the load average below
-    the cores this process may use, less one: the child costs about 0.5 s of CPU, which only
-    pays off on a core nobody else needs; docs/performance.md). An InputError for another
-    value."""
+    run's path; a process that has it draws here) and a core is free (the 1-minute load
+    average at most the cores this process may use, less one: the child costs 0.1 to 0.45 s
+    more CPU, which pays off only on a core nobody else needs; docs/performance.md). An
+    InputError for another value."""
     mode = os.environ.get(FIGURES_ENV, "auto").strip().lower() or "auto"
     if mode not in FIGURES_CHOICES:
         raise InputError(f"{FIGURES_ENV}={mode!r}: must be one of {', '.join(FIGURES_CHOICES)}")
