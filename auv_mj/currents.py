@@ -11,12 +11,22 @@ earth position (x, y), the water velocity and its first derivatives,
 
     (V_x, V_y, dV_x/dt, dV_y/dt, dV_x/dx, dV_x/dy, dV_y/dx, dV_y/dy)
 
-(m/s, m/s^2, 1/s), from which :func:`body_current` forms the body-frame current nu_c and its
-rate nu_c_dot along the vehicle's motion. The kinds are registered (:func:`register_current`,
-:data:`KINDS`): ``none``, ``constant``, ``gauss_markov``, ``shear`` and ``grid``. Each declares
-its scenario keys with their defaults (the ``[current]`` table of a scenario), checks them
-(:class:`CurrentError`: one line naming the field and the allowed values) and builds the field
-of one run. Plain floats: a field is sampled at every integrator stage of the plant.
+(m/s, m/s^2, 1/s), from which :func:`body_current` (planar) and :func:`body_current6` (any
+attitude) form the body-frame current nu_c and its rate nu_c_dot along the vehicle's motion.
+
+One source for both engines: a field's numbers are a frozen dataclass, :attr:`CurrentField.data`
+(floats, ints, bools, tuples and float64 numpy arrays: the Gauss-Markov path drawn up front,
+a grid's axes and tables), and its value is a module-level function of them,
+:attr:`CurrentField.sample_data` ``(data, held, t, x, y) -> Sample``, where ``held`` is the
+start time of the physics step being integrated (:meth:`CurrentField.hold`; NaN outside a
+step). :meth:`CurrentField.sample` calls that function; the compiled engine compiles the same
+function and reads ``data`` through its view (:mod:`auv_mj.native.fields`).
+
+The kinds are registered (:func:`register_current`, :data:`KINDS`): ``none``, ``constant``,
+``gauss_markov``, ``shear`` and ``grid``. Each declares its scenario keys with their defaults
+(the ``[current]`` table of a scenario), checks them (:class:`CurrentError`: one line naming
+the field and the allowed values) and builds the field of one run. Plain floats: a field is
+sampled at every integrator stage of the plant.
 
 Earth frame: the paper's x, y plane, angles from +x toward +y (as psi); a direction is where
 the water flows *to*.
@@ -24,7 +34,6 @@ the water flows *to*.
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -32,6 +41,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from auv_mj.hydro import planar_force
 
 Sample = tuple[float, float, float, float, float, float, float, float]
 """(V_x, V_y, dV_x/dt, dV_y/dt, dV_x/dx, dV_x/dy, dV_y/dx, dV_y/dy) at one (t, x, y)."""
@@ -60,21 +71,46 @@ class CurrentError(ValueError):
 
 
 class CurrentField:
-    """The water's earth-frame velocity over time and the plane (subclass and override
-    :meth:`sample`; :meth:`velocity` is its vectorised value, for the figures)."""
+    """The water's earth-frame velocity over time and the plane.
+
+    A kind sets :attr:`data` (its numbers, a frozen dataclass) and :attr:`sample_data` (a
+    module-level function of them, in the compilable subset of :mod:`auv_mj.native.pure` for
+    the compiled engine to run it); :meth:`sample` and :meth:`hold` then need no override.
+    :meth:`velocity` is the vectorised value, for the figures. A subclass that overrides
+    :meth:`sample` or :meth:`hold` instead runs on the Python engine, which says why."""
 
     kind = "field"
     spatial = False  # varies with x, y
     steady = True  # constant in time
     knots: tuple[float, ...] = ()  # times where dV/dt jumps (integrate piecewise across them)
+    data: Any = None  # the field's numbers: a frozen dataclass (see the module docstring)
+    held: float = math.nan  # the start time of the step being integrated (NaN: none)
+    _latch: Callable[[float], None] | None = None  # also hand each held time to this
 
-    def sample(self, t: float, x: float, y: float) -> Sample:  # pragma: no cover
-        raise NotImplementedError
+    @staticmethod
+    def sample_data(data: Any, held: float, t: float, x: float, y: float) -> Sample:
+        """The field's :data:`Sample` at (t, x, y) from its ``data`` (``held``: see
+        :meth:`hold`); a kind sets it to its own module-level function."""
+        raise NotImplementedError  # pragma: no cover
+
+    def sample(self, t: float, x: float, y: float) -> Sample:
+        return self.sample_data(self.data, self.held, t, x, y)
 
     def hold(self, t: float) -> None:
         """Called at the start of every physics step at t (as the disturbance's noise is
         latched): a field whose rate jumps at :attr:`knots` keeps the piece that starts the
-        step for every stage of it, so no RK4 stage reads the next piece's rate."""
+        step for every stage of it, so no RK4 stage reads the next piece's rate. It sets
+        :attr:`held`, which :attr:`sample_data` receives."""
+        self.held = t
+        if self._latch is not None:
+            self._latch(t)
+
+    def latch_into(self, sink: Callable[[float], None] | None) -> None:
+        """Also hand every held time to ``sink(t)`` (None: stop): how the compiled
+        hydrodynamics see the step the Python loop holds."""
+        self._latch = sink
+        if sink is not None:
+            sink(self.held)
 
     def velocity(self, t: float, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(V_x, V_y) at every point of the arrays ``x``, ``y`` (m) at time ``t``."""
@@ -108,6 +144,53 @@ def body_current(
     ax = vxt + vxx * xd + vxy * yd
     ay = vyt + vyx * xd + vyy * yd
     return uc, vc, c * ax + s * ay + r * vc, -s * ax + c * ay - r * uc
+
+
+def planar_force_in_current(
+    u: float, v: float, r: float, uc: float, vc: float, ucd: float, vcd: float, p
+) -> tuple[float, float, float]:
+    """h(nu_r) + M_A nu_c_dot on the planar model (N, N, N m): :func:`auv_mj.hydro.planar_force`
+    at nu_r = (u - u_c, v - v_c, r) plus the added mass of the water the current accelerates
+    past the hull (docs/plant.md); (u_c, v_c) and their rate from :func:`body_current`."""
+    hx, hy, hn = planar_force(u - uc, v - vc, r, p)
+    a = p.added_mass
+    return hx + a[0] * ucd, hy + a[1] * vcd, hn
+
+
+def body_current6(sample: Sample, rot, nu):
+    """(nu_c, nu_c_dot), six components each: the current at the body origin in body axes
+    for any attitude, ``rot`` the body-to-world rotation (9 numbers, row-major), ``nu`` the
+    body velocity (u, v, w, p, q, r):
+
+        nu_c = R^T V_c,   nu_c_dot = R^T (dV_c/dt + (grad V_c) p_dot) - omega x nu_c,
+
+    p_dot = R (u, v, w) the origin's earth velocity; the current is horizontal and has no
+    angular part. :func:`body_current` is the planar case."""
+    vx, vy, vxt, vyt, vxx, vxy, vyx, vyy = sample
+    r00, r01, r02, r10, r11, r12 = rot[0], rot[1], rot[2], rot[3], rot[4], rot[5]
+    u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    xd = r00 * u + r01 * v + r02 * w
+    yd = r10 * u + r11 * v + r12 * w
+    ax = vxt + vxx * xd + vxy * yd
+    ay = vyt + vyx * xd + vyy * yd
+    c0, c1, c2 = r00 * vx + r10 * vy, r01 * vx + r11 * vy, r02 * vx + r12 * vy  # R^T V_c
+    a0, a1, a2 = r00 * ax + r10 * ay, r01 * ax + r11 * ay, r02 * ax + r12 * ay
+    nu_c = (c0, c1, c2, 0.0, 0.0, 0.0)
+    nu_c_dot = (
+        a0 - (q * c2 - r * c1), a1 - (r * c0 - p * c2), a2 - (p * c1 - q * c0), 0.0, 0.0, 0.0,
+    )  # fmt: skip
+    return nu_c, nu_c_dot
+
+
+def added_mass_force(added, nu_c_dot) -> tuple[float, float, float, float, float, float]:
+    """M_A nu_c_dot (N, N m): ``added`` the 6 x 6 added-mass matrix, 36 numbers row-major."""
+    out = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += added[6 * i + j] * nu_c_dot[j]
+        out[i] = acc
+    return out[0], out[1], out[2], out[3], out[4], out[5]
 
 
 # --------------------------------------------------------------------------------------------
@@ -216,23 +299,34 @@ register_current(
 )  # fmt: skip
 
 
+@dataclass(frozen=True)
+class ConstantData:
+    """A uniform constant current's earth-frame velocity (m/s)."""
+
+    vx: float
+    vy: float
+
+
+def constant_sample(data: ConstantData, held: float, t: float, x: float, y: float) -> Sample:
+    """V_c = (vx, vy) everywhere, always; no derivative."""
+    return (data.vx, data.vy, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
 class ConstantCurrent(CurrentField):
     """V_c = speed (cos direction, sin direction), everywhere, always: the irrotational
     constant current of Fossen (2021)."""
 
     kind = "constant"
+    sample_data = staticmethod(constant_sample)
 
     def __init__(self, speed: float, direction: float):
         self.speed, self.direction = speed, direction
         ex, ey = _unit_vector(direction)
-        self._sample: Sample = (speed * ex, speed * ey, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-    def sample(self, t: float, x: float, y: float) -> Sample:
-        return self._sample
+        self.data = ConstantData(speed * ex, speed * ey)
 
     def velocity(self, t, x, y):
         xs = np.broadcast_to(np.asarray(x, float), np.broadcast(x, y).shape)
-        return np.full(xs.shape, self._sample[0]), np.full(xs.shape, self._sample[1])
+        return np.full(xs.shape, self.data.vx), np.full(xs.shape, self.data.vy)
 
     @property
     def label(self) -> str:
@@ -265,6 +359,38 @@ register_current(
 # Gauss-Markov: slowly varying speed and direction
 
 
+@dataclass(frozen=True)
+class GaussMarkovData:
+    """A Gauss-Markov current's path: speed and direction at the samples k h, k = 0..last."""
+
+    h: float  # sample time, s
+    speeds: np.ndarray  # m/s, last + 1 samples
+    directions: np.ndarray  # rad, last + 1 samples
+    last: int
+
+
+def gauss_markov_state(g: GaussMarkovData, held: float, t: float):
+    """(V, beta, V_dot, beta_dot) at t, linear between the samples, on the piece of the step
+    held at ``held`` (NaN: the piece containing t); after the last sample they hold."""
+    if math.isnan(held):
+        k = math.floor(t / g.h + 1e-12)
+    else:
+        k = math.floor(held / g.h + 1e-9)
+    if k >= g.last:
+        return g.speeds[g.last], g.directions[g.last], 0.0, 0.0
+    k = max(k, 0)
+    a = t / g.h - k
+    v0, v1, b0, b1 = g.speeds[k], g.speeds[k + 1], g.directions[k], g.directions[k + 1]
+    return v0 + a * (v1 - v0), b0 + a * (b1 - b0), (v1 - v0) / g.h, (b1 - b0) / g.h
+
+
+def gauss_markov_sample(g: GaussMarkovData, held: float, t: float, x: float, y: float) -> Sample:
+    """V_c = V (cos beta, sin beta) of :func:`gauss_markov_state`, and its rate."""
+    v, b, vd, bd = gauss_markov_state(g, held, t)
+    c, s = math.cos(b), math.sin(b)
+    return (v * c, v * s, vd * c - v * bd * s, vd * s + v * bd * c, 0.0, 0.0, 0.0, 0.0)
+
+
 class GaussMarkovCurrent(CurrentField):
     """Uniform current whose speed V and direction beta are first-order Gauss-Markov
     processes (Fossen 2021: V_dot + mu V = w, bounded by a saturating element), here
@@ -273,15 +399,16 @@ class GaussMarkovCurrent(CurrentField):
 
         V_(k+1) = sat(V_k + h (-mu_V (V_k - V_0) + w_k)),   w_k ~ N(0, sigma_V^2),
 
-    likewise beta about beta_0 within +-direction_span; seeded, drawn up front. Between
-    samples V and beta are interpolated linearly, so V_c is continuous in time and its rate
-    dV_c/dt (which the added mass feels) is finite; after the last sample they hold. The
-    rate jumps at the samples: :meth:`hold` keeps one piece over a physics step (a step
-    that starts at a sample uses the piece after it, also at its last RK4 stage).
+    likewise beta about beta_0 within +-direction_span; seeded, drawn up front (the path is
+    :attr:`data`). Between samples V and beta are interpolated linearly, so V_c is continuous
+    in time and its rate dV_c/dt (which the added mass feels) is finite; after the last sample
+    they hold. The rate jumps at the samples: :meth:`hold` keeps one piece over a physics step
+    (a step that starts at a sample uses the piece after it, also at its last RK4 stage).
     """
 
     kind = "gauss_markov"
     steady = False
+    sample_data = staticmethod(gauss_markov_sample)
 
     def __init__(self, t: dict, t_end: float):
         h = float(t["sample_time"])
@@ -299,32 +426,12 @@ class GaussMarkovCurrent(CurrentField):
             db = beta[k] - b0
             beta[k + 1] = b0 + min(max(db + h * (-mu_b * db + w[k, 1]), -span), span)
         self.h, self.speeds, self.directions = h, speed, beta
-        self._v, self._b = speed.tolist(), beta.tolist()
-        self._last = n - 1
+        self.data = GaussMarkovData(h, speed, beta, n - 1)
         self.knots = tuple(k * h for k in range(1, n))
         self.mean = (v0, b0)
-        self._held: int | None = None
-
-    def hold(self, t: float) -> None:
-        self._held = math.floor(t / self.h + 1e-9)
-
-    def _state(self, t: float) -> tuple[float, float, float, float]:
-        """(V, beta, V_dot, beta_dot) at t (on the held piece, if one is held)."""
-        k = math.floor(t / self.h + 1e-12) if self._held is None else self._held
-        if k >= self._last:
-            return self._v[-1], self._b[-1], 0.0, 0.0
-        k = max(k, 0)
-        a = t / self.h - k
-        v0, v1, b0, b1 = self._v[k], self._v[k + 1], self._b[k], self._b[k + 1]
-        return v0 + a * (v1 - v0), b0 + a * (b1 - b0), (v1 - v0) / self.h, (b1 - b0) / self.h
-
-    def sample(self, t: float, x: float, y: float) -> Sample:
-        v, b, vd, bd = self._state(t)
-        c, s = math.cos(b), math.sin(b)
-        return (v * c, v * s, vd * c - v * bd * s, vd * s + v * bd * c, 0.0, 0.0, 0.0, 0.0)
 
     def velocity(self, t, x, y):
-        v, b, _, _ = self._state(t)
+        v, b, _, _ = gauss_markov_state(self.data, self.held, t)
         shape = np.broadcast(x, y).shape
         return np.full(shape, v * math.cos(b)), np.full(shape, v * math.sin(b))
 
@@ -414,6 +521,28 @@ register_current(
 # linear shear
 
 
+@dataclass(frozen=True)
+class ShearData:
+    """A linear shear current: speed on the line through (x0, y0) along e = (ex, ey), its
+    rate across (1/s) and grad V_c (dV_x/dx, dV_x/dy, dV_y/dx, dV_y/dy)."""
+
+    speed: float
+    shear: float
+    x0: float
+    y0: float
+    ex: float
+    ey: float
+    grad: tuple[float, float, float, float]
+
+
+def shear_sample(data: ShearData, held: float, t: float, x: float, y: float) -> Sample:
+    """V_c = (speed + shear n) e, n the distance left of the line; steady."""
+    n = -(x - data.x0) * data.ey + (y - data.y0) * data.ex
+    w = data.speed + data.shear * n
+    g = data.grad
+    return (w * data.ex, w * data.ey, 0.0, 0.0, g[0], g[1], g[2], g[3])
+
+
 class ShearCurrent(CurrentField):
     """A current along ``direction`` whose speed varies linearly across it:
 
@@ -425,19 +554,16 @@ class ShearCurrent(CurrentField):
 
     kind = "shear"
     spatial = True
+    sample_data = staticmethod(shear_sample)
 
     def __init__(self, speed: float, direction: float, shear: float, origin):
         self.speed, self.direction, self.shear = speed, direction, shear
         self.x0, self.y0 = (float(o) for o in origin)
         self.ex, self.ey = _unit_vector(direction)
         # grad V = shear e (x) grad n, grad n = (-ey, ex)
-        self._grad = (-shear * self.ex * self.ey, shear * self.ex * self.ex,
-                      -shear * self.ey * self.ey, shear * self.ey * self.ex)  # fmt: skip
-
-    def sample(self, t: float, x: float, y: float) -> Sample:
-        n = -(x - self.x0) * self.ey + (y - self.y0) * self.ex
-        w = self.speed + self.shear * n
-        return (w * self.ex, w * self.ey, 0.0, 0.0, *self._grad)
+        grad = (-shear * self.ex * self.ey, shear * self.ex * self.ex,
+                -shear * self.ey * self.ey, shear * self.ey * self.ex)  # fmt: skip
+        self.data = ShearData(speed, shear, self.x0, self.y0, self.ex, self.ey, grad)
 
     def velocity(self, t, x, y):
         n = -(np.asarray(x, float) - self.x0) * self.ey + (np.asarray(y, float) - self.y0) * self.ex
@@ -492,40 +618,88 @@ grid's edge (the field continues constant outward, its outward gradient zero); `
 still water."""
 
 
+@dataclass(frozen=True)
+class GridData:
+    """A rectilinear grid: its axes (increasing), u_c and v_c at (xs[i], ys[j]) stored at
+    j nx + i (m/s), and whether it is still water outside (else clamped)."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    nx: int
+    ny: int
+    zero_outside: bool
+
+
+def bisect_right(a, x: float, n: int) -> int:
+    """The index where ``x`` would be inserted in the sorted ``a[:n]``, after any equal
+    entries (Python's ``bisect.bisect_right``)."""
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def bilinear(f, nx: int, i: int, j: int, a: float, b: float, dx: float, dy: float,
+             inside_x: bool, inside_y: bool):  # fmt: skip
+    """(value, d/dx, d/dy) of the table ``f`` in cell (i, j) at fractions (a, b); a gradient
+    across an edge the point was clamped to is zero."""
+    f00, f10 = f[j * nx + i], f[j * nx + i + 1]
+    f01, f11 = f[(j + 1) * nx + i], f[(j + 1) * nx + i + 1]
+    val = (1 - a) * (1 - b) * f00 + a * (1 - b) * f10 + (1 - a) * b * f01 + a * b * f11
+    gx = ((1 - b) * (f10 - f00) + b * (f11 - f01)) / dx if inside_x else 0.0
+    gy = ((1 - a) * (f01 - f00) + a * (f11 - f10)) / dy if inside_y else 0.0
+    return val, gx, gy
+
+
+def grid_sample(g: GridData, held: float, t: float, x: float, y: float) -> Sample:
+    """Bilinear in the cell holding (x, y); :data:`OUTSIDE` beyond the grid; steady."""
+    xs, ys, nx, ny = g.xs, g.ys, g.nx, g.ny
+    inside_x = xs[0] <= x <= xs[nx - 1]
+    inside_y = ys[0] <= y <= ys[ny - 1]
+    if not (inside_x and inside_y):
+        if g.zero_outside:
+            return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        x, y = min(max(x, xs[0]), xs[nx - 1]), min(max(y, ys[0]), ys[ny - 1])
+    i = min(max(bisect_right(xs, x, nx) - 1, 0), nx - 2)
+    j = min(max(bisect_right(ys, y, ny) - 1, 0), ny - 2)
+    dx, dy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
+    a, b = (x - xs[i]) / dx, (y - ys[j]) / dy
+    uu, ux, uy = bilinear(g.u, nx, i, j, a, b, dx, dy, inside_x, inside_y)
+    vv, vx, vy = bilinear(g.v, nx, i, j, a, b, dx, dy, inside_x, inside_y)
+    return (uu, vv, 0.0, 0.0, ux, uy, vx, vy)
+
+
 class GridCurrent(CurrentField):
     """A steady field sampled on a rectilinear grid, bilinear inside each cell (continuous;
     its gradient jumps across cell edges), :data:`OUTSIDE` beyond the grid."""
 
     kind = "grid"
     spatial = True
+    sample_data = staticmethod(grid_sample)
 
     def __init__(self, xs, ys, u, v, outside: str = "clamp", source: str = ""):
         self.xs, self.ys = [float(a) for a in xs], [float(a) for a in ys]
         self.u, self.v = np.asarray(u, float), np.asarray(v, float)  # shape (ny, nx)
-        self._u, self._v = self.u.tolist(), self.v.tolist()
         self.outside, self.source = outside, source
+        ny, nx = self.u.shape
+        self.data = GridData(
+            np.array(self.xs), np.array(self.ys), self.u.ravel().copy(), self.v.ravel().copy(),
+            nx, ny, outside == "zero",
+        )  # fmt: skip
+        # the Python engine reads the same numbers as lists (CPython indexes them faster)
+        self._lists = GridData(
+            self.xs, self.ys, self.data.u.tolist(), self.data.v.tolist(), nx, ny,
+            outside == "zero",
+        )  # fmt: skip
 
     def sample(self, t: float, x: float, y: float) -> Sample:
-        xs, ys = self.xs, self.ys
-        inside_x = xs[0] <= x <= xs[-1]
-        inside_y = ys[0] <= y <= ys[-1]
-        if not (inside_x and inside_y):
-            if self.outside == "zero":
-                return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-            x, y = min(max(x, xs[0]), xs[-1]), min(max(y, ys[0]), ys[-1])
-        i = min(max(bisect.bisect_right(xs, x) - 1, 0), len(xs) - 2)
-        j = min(max(bisect.bisect_right(ys, y) - 1, 0), len(ys) - 2)
-        dx, dy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
-        a, b = (x - xs[i]) / dx, (y - ys[j]) / dy
-        out = []
-        for f in (self._u, self._v):
-            f00, f10, f01, f11 = f[j][i], f[j][i + 1], f[j + 1][i], f[j + 1][i + 1]
-            val = (1 - a) * (1 - b) * f00 + a * (1 - b) * f10 + (1 - a) * b * f01 + a * b * f11
-            gx = ((1 - b) * (f10 - f00) + b * (f11 - f01)) / dx if inside_x else 0.0
-            gy = ((1 - a) * (f01 - f00) + a * (f11 - f10)) / dy if inside_y else 0.0
-            out.append((val, gx, gy))
-        (uu, ux, uy), (vv, vx, vy) = out
-        return (uu, vv, 0.0, 0.0, ux, uy, vx, vy)
+        return grid_sample(self._lists, self.held, t, x, y)
 
     @property
     def label(self) -> str:

@@ -37,9 +37,8 @@ import numpy as np
 from auv_mj import controllers
 from auv_mj.callbacks import CallbackError
 from auv_mj.controllers.base import LogContext
-from auv_mj.currents import body_current
+from auv_mj.current_step import current_columns
 from auv_mj.disturbances import Disturbance
-from auv_mj.dynamics import current_force
 from auv_mj.horizontal6 import HorizontalView
 from auv_mj.limits import SPEED_LIMIT
 from auv_mj.loop_step import (
@@ -270,7 +269,7 @@ def run(
                     for k in range(n_steps):
                         t = k * dt
                         meas = plant.state
-                        x, y, psi, u, v, r = meas
+                        x, y, _, u, v, r = meas
                         reset = bad_pos.number + bad_acc.number != warned
                         if not state_ok(u, v, r) or reset:
                             status = "diverged"
@@ -301,20 +300,14 @@ def run(
                                 if view_row is not None:
                                     row += view_row()
                             else:  # the current acts as the body-frame force tau_c on top
-                                d1, d2, d3 = tau_d
-                                c, s = math.cos(psi), math.sin(psi)
-                                xd, yd = c * u - s * v, s * u + c * v
-                                uc, vc, ucd, vcd = body_current(
-                                    field.sample(t, x, y), c, s, xd, yd, r
+                                total, logged = current_columns(
+                                    field.sample(t, x, y), meas, tau_d, vehicle
                                 )
-                                c1, c2, c3 = current_force(u, v, r, uc, vc, ucd, vcd, vehicle)
-                                total = (d1 + c1, d2 + c2, d3 + c3)  # what the DO must estimate
                                 ctx = LogContext(t, meas, ref, total, vehicle)
                                 row += log_controller(info, params, ctx)
                                 if view_row is not None:
                                     row += view_row()
-                                crab = -math.atan2(v, u)  # psi - chi
-                                row += [uc, vc, c1, c2, c3, crab]
+                                row += logged
                             buf[rows] = row
                             rows += 1
                             if rows == BLOCK_ROWS:
@@ -384,7 +377,7 @@ def compiled_loop(scenario: Scenario, parts: tuple, buf: np.ndarray):
     if scenario.engine != "native":
         return None, ""
     if plant.hydro_engine != "native":
-        return None, "the hydrodynamics run in Python (an ocean current, or no compiled code)"
+        return None, plant.hydro.native_why or "the hydrodynamics run in Python"
     from auv_mj.native import loop as native_loop  # numba: only when compiled code can run
 
     why = native_loop.missing(controller, trajectory, disturbance, plant)
@@ -443,10 +436,11 @@ def _runaway_message(t: float, tau_u: float, tau_r: float) -> str:
 
 
 def hydro_engine(scenario: Scenario) -> str:
-    """The hydrodynamics handler a run of ``scenario`` gets: ``native`` when it asks for the
-    native engine, has no ocean current (the compiled handler has no current fields) and
-    compiled code can run here (:func:`auv_mj.native.problem`)."""
-    if scenario.engine != "native" or scenario.has_current:
+    """The hydrodynamics handler a run of ``scenario`` asks for: ``native`` when it asks for
+    the native engine and compiled code can run here (:func:`auv_mj.native.problem`); the
+    plant still steps in Python a disturbance or a current field with no compiled form
+    (:attr:`auv_mj.plant.Hydrodynamics.native_why`)."""
+    if scenario.engine != "native":
         return "python"
     from auv_mj import native
 
@@ -456,17 +450,17 @@ def hydro_engine(scenario: Scenario) -> str:
 def loop_engine(scenario: Scenario) -> str:
     """The loop a run of ``scenario`` takes: ``native`` when its hydrodynamics are compiled
     (:func:`hydro_engine`) and its components compile (:func:`compiled_loop`: found by
-    compiling them, once per combination of engine, controller, trajectory, vehicle and
-    allocation in a process), else ``python``. Such runs share no Python callback and release
-    the GIL while they step, so a sweep runs them on threads; a Python loop, which user code
-    can hold for ever, goes to processes that a signal can end."""
+    compiling them, once per combination of engine, controller, trajectory, vehicle,
+    allocation and current kind in a process), else ``python``. Such runs share no Python
+    callback and release the GIL while they step, so a sweep runs them on threads; a Python
+    loop, which user code can hold for ever, goes to processes that a signal can end."""
     if hydro_engine(scenario) != "native":
         return "python"
     table = scenario.table
     key = (
         *(repr(table.get(a, {}).get(b)) for a, b in (
             ("simulation", "engine"), ("controller", "kind"), ("vehicle", "model"),
-            ("six_dof", "allocation"),
+            ("six_dof", "allocation"), ("current", "kind"),
         )),
         repr(table.get("trajectory")),
     )  # fmt: skip

@@ -233,7 +233,7 @@ def _case(overrides, t_end=25.0):
 def test_a_zero_current_reproduces_still_water_bit_for_bit(zero):
     still = simulation.run(_case([]))
     calm = simulation.run(_case(zero))
-    assert still.engine == ("native", "native") and calm.engine == ("python", "python")
+    assert still.engine == calm.engine == ("native", "native")
     names = simulation.columns_for("ct")
     assert simulation.columns_for(_case(zero))[: len(names)] == names
     for name in names:
@@ -247,7 +247,7 @@ def test_runs_without_a_current_keep_their_columns_and_engines():
     assert simulation.columns_for(scenario) == simulation.columns_for("ct")
     assert simulation.loop_engine(scenario) == "native"
     cur = _case([("current.kind", "constant")])
-    assert simulation.loop_engine(cur) == "python" and simulation.hydro_engine(cur) == "python"
+    assert simulation.loop_engine(cur) == "native" and simulation.hydro_engine(cur) == "native"
     assert simulation.columns_for(cur)[-6:] == ("u_c", "v_c", "tau_c1", "tau_c2", "tau_c3", "crab")
 
 

@@ -12,6 +12,7 @@ here is exact: a change that breaks the order of an operation fails them.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -26,7 +27,7 @@ from helpers import builtin
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auv_mj import callbacks, native, simulation
+from auv_mj import callbacks, currents, native, simulation
 from auv_mj.disturbances import Disturbance, DisturbanceParams
 from auv_mj.params import REMUS100
 from auv_mj.plant import Plant
@@ -313,11 +314,8 @@ def test_every_builtin_scenario_is_identical_on_both_engines(name):
     # the 6-DOF ones over their first 150 s: the Python engine steps them at ~0.5 ms a step
     sc = builtin(name)
     python, compiled = _both(name, *([("t_end", 150.0)] if sc.six_dof is not None else []))
-    # the compiled loop has no currents yet: those scenarios take the Python loop
-    expected = simulation.loop_engine(sc)
-    assert expected == ("python" if sc.has_current else "native")
-    assert compiled.engine[0] == expected
-    assert (compiled.engine_reason == "") == (expected == "native")
+    assert simulation.loop_engine(sc) == "native"  # the ocean-current scenarios too
+    assert compiled.engine == ("native", "native") and compiled.engine_reason == ""
     _assert_same(python, compiled)
 
 
@@ -599,9 +597,14 @@ def test_a_6dof_run_agrees_on_both_engines():
     np.testing.assert_array_equal(runs[1], runs[0])
 
 
-def test_a_6dof_plant_with_what_the_compiled_handler_lacks_steps_in_python():
-    from auv_mj.currents import ConstantCurrent
+class PythonOnlyCurrent(currents.ConstantCurrent):
+    """A constant current that holds its own way: no compiled form."""
 
+    def hold(self, t):
+        self.held = t
+
+
+def test_a_6dof_plant_with_what_the_compiled_handler_lacks_steps_in_python():
     plant, reference = _six_dof("native"), _six_dof("python")
     for p in (plant, reference):
         p.set_disturbance(lambda t, nu: (1.0, 0.0, math.sin(t), 0.0, 0.0, 0.0))
@@ -612,8 +615,11 @@ def test_a_6dof_plant_with_what_the_compiled_handler_lacks_steps_in_python():
     assert np.array_equal(plant.data.qpos, reference.data.qpos)
     plant.set_disturbance(None)
     assert plant.hydro_engine == "native"
-    plant.set_current_field(ConstantCurrent(0.2, 0.5))
+    plant.set_current_field(currents.ConstantCurrent(0.2, 0.5))  # a kind with a compiled form
+    assert plant.hydro_engine == "native"
+    plant.set_current_field(PythonOnlyCurrent(0.2, 0.5))
     assert plant.hydro_engine == "python"
+    assert "overrides CurrentField.hold" in plant.hydro.native_why
     plant.set_current_field(None)
     assert plant.hydro_engine == "native"
 
@@ -773,6 +779,183 @@ def test_the_compiled_loop_refuses_what_it_cannot_fly_on_the_6dof_vehicle():
     assert why is not None and "overrides HorizontalView.log_row" in why
     result = simulation.run(sc, plant=view)  # the Python loop on the compiled hydrodynamics
     assert result.engine == ("python", "native") and result.status == "ok"
+
+
+# --- ocean currents on the compiled engine: every kind's own sample_data, compiled ------------
+
+
+def _grid(tmp_path) -> str:
+    path = tmp_path / "grid.csv"
+    rows = [
+        (x, y, 0.2 + 0.01 * y, 0.05 * math.sin(0.1 * x))
+        for y in np.linspace(-30.0, 30.0, 7)
+        for x in np.linspace(-20.0, 60.0, 9)
+    ]
+    path.write_text("x,y,u_c,v_c\n" + "\n".join(",".join(repr(float(q)) for q in r) for r in rows))
+    return str(path)
+
+
+KINDS = {
+    "constant": [("current.speed", 0.3), ("current.direction", 2.0)],
+    "gauss_markov": [("current.sample_time", 0.3), ("current.sigma_speed", 0.05),
+                     ("current.sigma_direction", 0.2), ("current.speed_max", 0.8)],
+    "shear": [("current.shear", 0.02), ("current.origin", [1.0, -3.0])],
+    "grid": [],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("vehicle", ["planar", "6dof"])
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_current_kind_runs_compiled_and_writes_the_same_bytes(kind, vehicle, tmp_path):
+    """Each kind of current, on the planar hull (Euler, and RK4 for the time-varying one) and
+    on the 6-DOF vehicle (RK4): the compiled loop and callback, which call the kind's own
+    sample_data through its compiled sampler, write every column (the current's included)
+    bit for bit as the Python engine, and stop at the same step with the same metrics."""
+    overrides = [("current.kind", kind), *KINDS[kind]]
+    if kind == "grid":
+        overrides.append(("current.file", _grid(tmp_path)))
+    name, t_end = ("case1", 30.0) if vehicle == "planar" else ("case1_6dof", 5.0)
+    integrators = ["euler", "rk4"] if vehicle == "planar" and kind == "gauss_markov" else [None]
+    for integrator in integrators:
+        extra = [] if integrator is None else [("simulation.integrator", integrator)]
+        python, compiled = _both(name, ("t_end", t_end), *overrides, *extra)
+        assert compiled.engine == ("native", "native"), compiled.engine_reason
+        assert python.status == "ok" and np.abs(python.columns["v_c"]).max() > 0.05
+        _assert_same(python, compiled)
+
+
+def _handler_states(rng, n):
+    """Random (time, state, held step start) for the handlers."""
+    for _ in range(n):
+        t = float(rng.uniform(0.0, 90.0))
+        yield t, rng.normal(size=6) * (20, 20, 3, 1, 0.5, 0.5), math.floor(t / 0.05) * 0.05
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_the_compiled_planar_handler_samples_every_kind_as_the_python_one(kind, tmp_path):
+    """The planar handler at random states, times and held steps, eq. (40) on: the compiled
+    callback's forces equal the Python handler's bit for bit for every kind."""
+    table = {**currents.get(kind).keys, "kind": kind}
+    table.update({k.split(".")[1]: v for k, v in KINDS[kind]})
+    if kind == "grid":
+        table["file"] = _grid(tmp_path)
+    rng = np.random.default_rng(17)
+    plants = {e: Plant.load(engine=e, input_limits=None) for e in ("python", "native")}
+    fields = {e: currents.build(table, 100.0) for e in plants}
+    for engine, plant in plants.items():
+        plant.set_current_field(fields[engine])
+        plant.set_disturbance(Disturbance(DisturbanceParams(seed=3), plant.params, 100.0))
+    assert plants["native"].hydro_engine == "native"
+    from auv_mj.native.hydro import CALLBACK
+
+    for t, x, held in _handler_states(rng, 200):
+        out = []
+        for engine, plant in plants.items():
+            plant.reset(x[:3], x[3:], time=t)
+            fields[engine].hold(held)  # the native field's hold reaches its compiled block
+            plant.hydro.disturbance.hold(held)
+            plant.set_input(15.0, -2.0)
+            mujoco.mj_forward(plant.model, plant.data)
+            before = plant.data.qfrc_passive.copy()
+            if engine == "python":
+                plant.hydro.handler(plant.model, plant.data)
+            else:
+                CALLBACK(plant.model._address, plant.data._address)
+            out.append(plant.data.qfrc_passive - before)
+        assert np.abs(out[0]).max() > 0.0
+        np.testing.assert_array_equal(out[1], out[0])
+
+
+@dataclasses.dataclass(frozen=True)
+class VortexData:
+    """A test kind's numbers: a solid-body rotation of rate w about (x0, y0), growing in t."""
+
+    w: float
+    x0: float
+    y0: float
+    growth: float
+
+
+def vortex_sample(data, held, t, x, y):
+    k = 1.0 + data.growth * t
+    dx, dy = x - data.x0, y - data.y0
+    w = data.w * k
+    return (-w * dy, w * dx, -data.w * data.growth * dy, data.w * data.growth * dx,
+            0.0, -w, w, 0.0)  # fmt: skip
+
+
+def _register_kinds(monkeypatch):
+    class Vortex(currents.CurrentField):
+        kind = "test_vortex"
+        spatial, steady = True, False
+        sample_data = staticmethod(vortex_sample)
+
+        def __init__(self, table):
+            self.data = VortexData(float(table["w"]), 40.0, 5.0, float(table["growth"]))
+
+    class Opaque(currents.CurrentField):  # a user's kind with no compiled form
+        kind = "test_opaque"
+
+        def __init__(self, table):
+            self.speed = float(table["speed"])
+
+        def sample(self, t, x, y):
+            return (self.speed, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    monkeypatch.setattr(currents, "KINDS", dict(currents.KINDS))
+    currents.register_current(currents.CurrentKind(
+        "test_vortex", {"w": 0.004, "growth": 0.01}, "test", lambda t, b: t,
+        lambda t, t_end: Vortex(t),
+    ))  # fmt: skip
+    currents.register_current(currents.CurrentKind(
+        "test_opaque", {"speed": 0.1}, "test", lambda t, b: t,
+        lambda t, t_end: Opaque(t),
+    ))  # fmt: skip
+
+
+def test_a_users_current_kind_runs_compiled_or_says_why_not(monkeypatch):
+    """A kind registered with register_current whose sample_data is in the compilable subset
+    runs on the compiled engine and writes the Python engine's bytes; one that overrides
+    sample instead runs the Python loop, and the summary's reason (metrics.json's
+    engine.why_python) says why in one line."""
+    from auv_mj import outputs
+
+    _register_kinds(monkeypatch)
+    python, compiled = _both("case1", ("t_end", 20.0), ("current.kind", "test_vortex"))
+    assert compiled.engine == ("native", "native") and compiled.engine_reason == ""
+    assert np.abs(python.columns["u_c"]).max() > 0.05
+    _assert_same(python, compiled)
+    sc = builtin("case1", ("t_end", 2.0), ("current.kind", "test_opaque"))
+    assert simulation.loop_engine(sc) == "python"
+    result = simulation.run(sc)
+    assert result.engine == ("python", "python") and result.status == "ok"
+    why = outputs.metrics(result)["engine"]["why_python"]
+    assert why == result.engine_reason and "\n" not in why
+    assert "Opaque has no sample_data" in why
+
+
+def test_runs_with_different_current_kinds_on_threads_agree_with_serial_runs(tmp_path):
+    """One compiled callback for every simulation: each finds its own kind's sampler through
+    its context, so runs with different kinds on threads agree with runs one at a time."""
+    cases = {
+        kind: builtin("case1", ("t_end", 40.0), ("current.kind", kind), *KINDS[kind],
+                      *([("current.file", _grid(tmp_path))] if kind == "grid" else []))
+        for kind in KINDS
+    }  # fmt: skip
+    serial = {kind: simulation.run(sc) for kind, sc in cases.items()}
+    threaded: dict[str, simulation.RunResult] = {}
+
+    def work(kind):
+        threaded[kind] = simulation.run(cases[kind])
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in cases]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for kind in cases:
+        assert threaded[kind].engine == ("native", "native")
+        _assert_same(serial[kind], threaded[kind])
 
 
 # --- the disk cache: a changed kernel recompiles its callers -----------------------------------

@@ -34,6 +34,7 @@ from numba.core import cgutils, sigutils
 from numba.core.caching import FunctionCache, IndexDataCacheFile
 from numba.core.ccallback import CFunc
 from numba.extending import intrinsic
+from numba.np.arrayobj import populate_array
 
 from auv_mj.native import ffi
 
@@ -144,6 +145,8 @@ def as_address(typingctx, pointer):
 def _scalars(ty) -> list:
     if isinstance(ty, types.BaseTuple):
         return [leaf for item in ty.types for leaf in _scalars(item)]
+    if isinstance(ty, types.Array):  # its address, then its shape
+        return [types.int64] * (1 + ty.ndim)
     return [ty]
 
 
@@ -156,7 +159,8 @@ def view_size(ty) -> int:
 def load_view(typingctx, array, start, view_type):
     """The view (a NamedTuple, :mod:`auv_mj.native.views`) of numba type ``view_type`` (a
     compile-time constant) from ``array[start:]``, where :func:`views.flatten` put its
-    numbers: each scalar converted back to its own type (float, int, bool)."""
+    numbers: each scalar converted back to its own type (float, int, bool), each C-contiguous
+    array made from its address and shape (no copy: the array the view was made of)."""
     target = view_type.instance_type if isinstance(view_type, types.TypeRef) else view_type
 
     def codegen(context, builder, signature, args):
@@ -165,17 +169,39 @@ def load_view(typingctx, array, start, view_type):
         base = context.cast(builder, args[1], signature.args[1], types.intp)
         count = [0]
 
-        def assemble(ty):
-            if isinstance(ty, types.BaseTuple):
-                return context.make_tuple(builder, ty, [assemble(item) for item in ty.types])
+        def slot(ty):
             index = builder.add(base, context.get_constant(types.intp, count[0]))
             count[0] += 1
             pointer = cgutils.get_item_pointer(context, builder, array_type, values, [index])
             return context.cast(builder, builder.load(pointer), types.float64, ty)
 
+        def assemble(ty):
+            if isinstance(ty, types.BaseTuple):
+                return context.make_tuple(builder, ty, [assemble(item) for item in ty.types])
+            if isinstance(ty, types.Array):
+                return _array_at(context, builder, ty, slot(types.intp),
+                                 [slot(types.intp) for _ in range(ty.ndim)])  # fmt: skip
+            return slot(ty)
+
         return assemble(target)
 
     return target(array, start, view_type), codegen
+
+
+def _array_at(context, builder, ty, address, shape):
+    """The C-contiguous array of type ``ty`` over the memory at ``address`` with ``shape``
+    (no owner: whoever made the address keeps the memory alive)."""
+    array = context.make_array(ty)(context, builder)
+    itemsize = context.get_abi_sizeof(context.get_data_type(ty.dtype))
+    strides, step = [], context.get_constant(types.intp, itemsize)
+    for n in reversed(shape):
+        strides.insert(0, step)
+        step = builder.mul(step, n)
+    populate_array(
+        array, data=builder.inttoptr(address, array.data.type), shape=shape, strides=strides,
+        itemsize=context.get_constant(types.intp, itemsize), meminfo=None,
+    )  # fmt: skip
+    return array._getvalue()
 
 
 @jit

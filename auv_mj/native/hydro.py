@@ -36,9 +36,9 @@ import numba
 import numpy as np
 from numba import types
 
-from auv_mj import added_mass, disturbances, dynamics, hydro, hydro6, vehicles
+from auv_mj import added_mass, currents, disturbances, dynamics, hydro, hydro6, vehicles
 from auv_mj.disturbances import DisturbanceParams
-from auv_mj.native import ffi, pure
+from auv_mj.native import ffi, fields, pure
 from auv_mj.native.compile import (
     NNUMERICDATA_OFFSET,
     NUMERIC_DATA_OFFSET,
@@ -76,6 +76,7 @@ MODE, CONSTANT = 13, 14  # disturbance mode; a constant tau_d (3)
 NOISE = 17  # the held noise sample (3)
 DATA = 20  # the address of the mjData this context serves
 KIND = 21  # PLANAR, GENERAL or SIX_DOF
+FIELD = 22  # the address of an earth-frame current's block (auv_mj.native.fields), or 0
 VEHICLE_AT = 24  # view(VehicleParams)
 DISTURBANCE_AT = VEHICLE_AT + view_size(VEHICLE)  # view(DisturbanceParams)
 SIZE = DISTURBANCE_AT + view_size(DISTURBANCE)
@@ -104,6 +105,8 @@ for _f in (
     disturbances.eq40, disturbances.disturbance, added_mass.planar_f, added_mass.planar_passive,
     added_mass.body_kinematics, added_mass.general_passive,
     hydro6.body_wrench, hydro6.buoyancy_wrench, hydro6.servo_rate,
+    currents.body_current, currents.planar_force_in_current, currents.body_current6,
+    currents.added_mass_force,
 ):  # fmt: skip
     _SOURCES |= pure.compilable(_f)
 # cached under a stamp of this package and every source the handlers reach: a change to
@@ -130,7 +133,12 @@ def planar(m, d, ctx):
     xd, yd, r = qvel[0], qvel[1], qvel[2]
     c, s = math.cos(psi), math.sin(psi)
     u, v = dynamics.body_velocity(psi, xd, yd)
-    if ctx[MOVING] != 0.0:  # hydrodynamics on nu_r = nu - nu_c
+    field = np.int64(ctx[FIELD])
+    if field != 0:  # an earth-frame field: h(nu_r) + M_A nu_c_dot
+        sample = fields.field_sample(field, _time(d), qpos[0], qpos[1])
+        uc, vc, ucd, vcd = currents.body_current(sample, c, s, xd, yd, r)
+        h = currents.planar_force_in_current(u, v, r, uc, vc, ucd, vcd, p)
+    elif ctx[MOVING] != 0.0:  # hydrodynamics on nu_r = nu - nu_c
         h = hydro.planar_force(u - ctx[CURRENT], v - ctx[CURRENT + 1], r - ctx[CURRENT + 2], p)
     else:
         h = hydro.planar_force(u, v, r, p)
@@ -140,7 +148,10 @@ def planar(m, d, ctx):
     if mode == EQ40:
         noise = (ctx[NOISE], ctx[NOISE + 1], ctx[NOISE + 2])
         dist = load_view(ctx, DISTURBANCE_AT, DISTURBANCE)
-        tau_d = disturbances.eq40(_time(d), f[0], f[1], f[2], dist, noise)
+        f_d = f
+        if field != 0:  # eq. (40) on the f of eq. (3) at nu, as tau_d(t, nu) has it
+            f_d = added_mass.planar_f(hydro.planar_force(u, v, r, p), u, v, r, ctx[M_LIN], inv)
+        tau_d = disturbances.eq40(_time(d), f_d[0], f_d[1], f_d[2], dist, noise)
     elif mode == CONSTANT_DISTURBANCE:
         tau_d = (ctx[CONSTANT], ctx[CONSTANT + 1], ctx[CONSTANT + 2])
     else:
@@ -224,6 +235,13 @@ def general(m, d, ctx):
     qvel = doubles(np.int64(ctx[QVEL]), nv)
     added_mass.body_kinematics(nv, rot, jacp, jacr, jacp_dot, jacr_dot, qvel, ws)
     cur = ctx[G_CURRENT : G_CURRENT + 6]
+    cur = (cur[0], cur[1], cur[2], cur[3], cur[4], cur[5])
+    nu_c_dot = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    field = np.int64(ctx[FIELD])
+    if field != 0:  # the earth-frame field at the body origin: nu_c = R^T V_c, its rate
+        origin = doubles(point, 3)
+        sample = fields.field_sample(field, _time(d), origin[0], origin[1])
+        cur, nu_c_dot = currents.body_current6(sample, rot, nu)
     nu_r = (
         nu[0] - cur[0], nu[1] - cur[1], nu[2] - cur[2],
         nu[3] - cur[3], nu[4] - cur[4], nu[5] - cur[5],
@@ -247,6 +265,10 @@ def general(m, d, ctx):
         tau_d = (d1, d2, 0.0, 0.0, 0.0, d3)
         for i in range(6):
             wrench[i] += tau_d[i]
+    if field != 0:  # + M_A nu_c_dot
+        extra = currents.added_mass_force(ctx[G_ADDED : G_ADDED + 36], nu_c_dot)
+        for i in range(6):
+            wrench[i] += extra[i]
     mj_fwdActuation(m, d)  # after the forces: the 6-DOF ones set the fins' ctrl
     mj_fullM(m, d, as_pointer(mass.ctypes.data))
     passive = doubles(np.int64(ctx[PASSIVE]), nv)
@@ -363,6 +385,7 @@ class Context:
         )  # fmt: skip
         ctx[VEHICLE_AT:DISTURBANCE_AT] = _flat(params, VEHICLE)
         self.array = ctx
+        self.field = None  # a current's fields.FieldBlock (set_field)
         self.attach()
 
     def attach(self) -> None:
@@ -380,6 +403,22 @@ class Context:
             return
         self.array[CURRENT : CURRENT + 3] = current
         self.array[MOVING] = 1.0 if any(x != 0.0 for x in current) else 0.0
+
+    def set_field(self, field) -> str:
+        """An earth-frame current field (:class:`auv_mj.currents.CurrentField`; None: none)
+        for the handlers to sample at every evaluation through its compiled sampler
+        (:mod:`auv_mj.native.fields`). Returns "" when it has one, else why not (one line;
+        the context then has no field, and the Python handler must step)."""
+        self.array[FIELD] = 0.0
+        self.field = None
+        if field is None:
+            return ""
+        block, why = fields.compile_field(field)
+        if block is None:
+            return why
+        self.field = block  # kept alive with the context
+        self.array[FIELD] = block.address
+        return ""
 
     def set_constant(self, tau_d: tuple[float, ...] | None) -> None:
         """A constant tau_d (None: none): 3 numbers planar, 6 general."""

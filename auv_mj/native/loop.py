@@ -39,6 +39,7 @@ from auv_mj.controllers.depth import (
     autopilot_step,
     ideal_wrench,
 )
+from auv_mj.current_step import current_columns
 from auv_mj.disturbances import Disturbance, disturbance, noise_index
 from auv_mj.dynamics import body_velocity
 from auv_mj.horizontal6 import HorizontalView
@@ -59,7 +60,7 @@ from auv_mj.loop_step import (
     loop_row,
     state_ok,
 )
-from auv_mj.native import ffi, hydro, pure
+from auv_mj.native import ffi, fields, hydro, pure
 from auv_mj.native.compile import (
     BAD_QACC_OFFSET,
     BAD_QPOS_OFFSET,
@@ -152,20 +153,42 @@ def _logger(log):
     return row
 
 
+def _current_logger(log):
+    """:func:`_logger` for a run with a current field (the block ``field``,
+    :mod:`auv_mj.native.fields`): the controller logs with the total disturbance tau_d + tau_c
+    and the row ends with the current's columns, as the Python loop logs them
+    (:func:`auv_mj.current_step.current_columns`)."""
+
+    def row(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist, vehicle, ctl, info,
+            params, extra, field):  # fmt: skip
+        tau_d = disturbance(t, (meas[3], meas[4], meas[5]), dist, vehicle, held)
+        sample = fields.field_sample(np.int64(field.ctypes.data), t, meas[0], meas[1])
+        total, columns = current_columns(sample, meas, tau_d, vehicle)
+        values = log(ctl, info, params, LogContext(t, meas, ref, total, vehicle))
+        head = loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d)
+        out = buf[rows]
+        return _put(out, _write_row(buf, rows, head, values, extra), columns)
+
+    return row
+
+
 def planar_driver(control, log, sample):
     """The compiled loop over the planar hull for these components (:func:`pure.bind` forms
     of the controller's ``step`` and ``log`` and the trajectory's ``sample``)."""
     command, logged = _commander(control, sample), _logger(log)
+    logged_current = _current_logger(log)
 
     def advance(
         m, d, step_first, k, n_steps, return_at, dt, log_every,
         qpos, qvel, ctrl, warned, ctx, noise, ts,
         path, ctl, params, cstate, limits, caps, acc, buf, rows, vehicle, dist, ell, out,
+        field, has_field,
     ):  # fmt: skip
         """Steps k, k+1, ... (after ``mj_step`` if ``step_first``) until a return point:
         the step ``return_at`` (after its logging, before its ``mj_step``), a full ``buf``,
         the end, or a divergence. Returns (k, rows, code, cstate, acc); ``out`` holds the
-        state or command that diverged."""
+        state or command that diverged. ``field`` is a current's block (``has_field``), held
+        at every step as :meth:`auv_mj.currents.CurrentField.hold` holds it."""
         mp, dp = as_pointer(m), as_pointer(d)
         stepping = step_first
         while True:
@@ -184,6 +207,8 @@ def planar_driver(control, log, sample):
             if not state_ok(u, v, r) or reset:
                 out[0], out[1], out[2], out[3], out[4], out[5] = meas
                 return k, rows, RESET if reset else DIVERGED, cstate, acc
+            if has_field:
+                field[fields.HELD] = t
             ref, held, cstate, info, tau_u, tau_r = command(
                 t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits
             )
@@ -195,8 +220,12 @@ def planar_driver(control, log, sample):
             acc = accumulate(acc, tau_u, tau_r, caps)
             full = False
             if k % log_every == 0:
-                written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
-                                 vehicle, ctl, info, params, ())  # fmt: skip
+                if has_field:
+                    written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
+                                             dist, vehicle, ctl, info, params, (), field)
+                else:
+                    written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                     vehicle, ctl, info, params, ())  # fmt: skip
                 if written != buf.shape[1]:
                     return k, rows, BAD_LOG, cstate, acc
                 rows += 1
@@ -231,12 +260,14 @@ def six_dof_driver(control, log, sample, allocate):
     :class:`auv_mj.horizontal6.HorizontalView`; ``allocate`` is the :func:`pure.bind` form
     of the view's allocation's ``apply``."""
     command, logged = _commander(control, sample), _logger(log)
+    logged_current = _current_logger(log)
 
     def advance6(
         m, d, step_first, k, n_steps, return_at, dt, log_every,
         qpos, qvel, act, ctrl, warned, ctx, noise, ts,
         path, ctl, params, cstate, limits, caps, acc, buf, rows, vehicle, dist, ell, out,
         six, depth, alloc, pilot, psi, rudder_cmd, ids, view_dt, view_log, work,
+        field, has_field,
     ):  # fmt: skip
         """:func:`planar_driver`'s ``advance`` through the view: its state (psi unwrapped
         from ``psi``), the controller, then its ``set_input`` (the autopilot on ``depth``
@@ -265,6 +296,8 @@ def six_dof_driver(control, log, sample, allocate):
             if not state_ok(u, v, r) or reset:
                 out[0], out[1], out[2], out[3], out[4], out[5] = meas
                 return k, rows, RESET if reset else DIVERGED, cstate, acc, pilot, psi, rudder_cmd
+            if has_field:
+                field[fields.HELD] = t
             ref, held, cstate, info, tau_u, tau_r = command(
                 t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits
             )
@@ -289,7 +322,13 @@ def six_dof_driver(control, log, sample, allocate):
             if k % log_every == 0:
                 extra = (z, depth.depth, phi, theta, pilot.theta_d, w, p, q,
                          delta_r, delta_s, rudder_cmd, rpm)  # fmt: skip
-                if view_log:
+                if has_field and view_log:
+                    written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
+                                             dist, vehicle, ctl, info, params, extra, field)
+                elif has_field:
+                    written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
+                                             dist, vehicle, ctl, info, params, (), field)
+                elif view_log:
                     written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
                                      vehicle, ctl, info, params, extra)  # fmt: skip
                 else:
@@ -333,7 +372,8 @@ def missing(controller, trajectory, disturbance, plant) -> str | None:
             "vehicle through auv_mj.horizontal6.HorizontalView"
         )
     if not plant.hydro.native_ready:
-        return "the plant's hydrodynamics have no compiled form"
+        why = plant.hydro.native_why
+        return why or "the plant's hydrodynamics have no compiled form"
     if type(disturbance) is not Disturbance:
         return "the disturbance has no compiled form (only eq. (40)'s Disturbance has)"
     try:
@@ -399,6 +439,9 @@ class Compiled:
             "vehicle": view(disturbance.vehicle), "dist": view(disturbance.params),
             "ell": float(controller.reference_offset(params)), "out": np.zeros(6),
         }  # fmt: skip
+        block = plant.hydro.native.field  # a current's fields.FieldBlock, or None
+        self.args["field"] = fields.NO_FIELD if block is None else block.array
+        self.args["has_field"] = block is not None
         self.out = self.args["out"]
 
     def _driver(self):

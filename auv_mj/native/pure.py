@@ -36,7 +36,9 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numba
+from numba.core import sigutils
 from numba.core.caching import IndexDataCacheFile
+from numba.core.ccallback import CFunc
 from numba.extending import overload, register_jitable
 
 from auv_mj.native.compile import OPTIONS, STAMP, TreeCache, c_remainder
@@ -199,6 +201,8 @@ def identity(obj: Any) -> str:
         return f"{obj.__module__}.{obj.__qualname__}[{code}]({cells})"
     if isinstance(obj, type):
         return f"{obj.__module__}.{obj.__qualname__}"
+    if isinstance(obj, numba.types.Type):  # e.g. a view's type: its name says its fields
+        return f"numba:{obj}"
     if obj is None or isinstance(obj, bool | int | float | str):
         return repr(obj)
     if isinstance(obj, tuple):
@@ -260,6 +264,26 @@ def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
             stamp = source_stamp(files | {inspect.getsourcefile(factory)})
             compiled = numba.njit(**OPTIONS)(driver)
             compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(driver)
+            _SPECIALISED[key] = compiled
+        return compiled
+
+
+def specialise_cfunc(factory: Callable[..., pytypes.FunctionType], signature, *components: Any):
+    """:func:`specialise` for a C function: ``factory(*components)`` compiled as a
+    ``numba.cfunc`` of ``signature`` (its ``address`` is a C function pointer), one per set
+    of components in a process, cached on disk under their identities and the sources they
+    reach."""
+    key = identity((factory, *components)) + f"|{signature}"
+    with _LOCK:
+        compiled = _SPECIALISED.get(key)
+        if compiled is None:
+            function = factory(*components)
+            files = set(compilable(function))
+            stamp = source_stamp(files | {inspect.getsourcefile(factory)})
+            compiled = CFunc(function, sigutils.normalize_signature(signature), locals={},
+                             options=dict(OPTIONS))  # fmt: skip
+            compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(function)
+            compiled.compile()
             _SPECIALISED[key] = compiled
         return compiled
 

@@ -4,11 +4,12 @@ numba cannot take a dataclass, but it takes a NamedTuple, and a pure function th
 ``params.K1`` or ``params.vehicle.m11`` reads a NamedTuple the same way. :func:`view` makes
 that NamedTuple from an instance: its dataclass fields in declaration order, then its public
 properties (``m11``, ``added_mass``, ...: derived values the pure code reads as attributes),
-each converted to what numba types (floats, ints, bools, None, tuples of numbers, and nested
-dataclasses as nested views). A value of another kind (a string, an object) is left out; a
-compiled function that reads it fails to compile, and the run takes the Python loop with
-that reason. A ``float`` field given an integer is viewed as a float, as the Python code would
-promote it at its first arithmetic.
+each converted to what numba types (floats, ints, bools, None, tuples of numbers, a field's
+own C-contiguous float64 numpy array, and nested dataclasses as nested views; a property's
+array is left out, since nothing keeps it alive). A value of another
+kind (a string, an object) is left out; a compiled function that reads it fails to compile,
+and the run takes the Python loop with that reason. A ``float`` field given an integer is
+viewed as a float, as the Python code would promote it at its first arithmetic.
 
 The view's class is made once per dataclass and set of names, named after the dataclass and
 kept in this module, so it pickles by reference (numba's disk cache stores the types of a
@@ -24,6 +25,10 @@ from collections import namedtuple
 from functools import cached_property
 from typing import Any
 
+import numpy as np
+
+from auv_mj.native.ffi import exact_address
+
 _SKIP = object()
 _CLASSES: dict[tuple[type, tuple[str, ...]], type] = {}
 
@@ -36,8 +41,9 @@ def _number(value: Any) -> Any:
     return _SKIP
 
 
-def _convert(value: Any, as_float: bool = False) -> Any:
-    """``value`` as numba types it, or :data:`_SKIP`."""
+def _convert(value: Any, as_float: bool = False, arrays: bool = False) -> Any:
+    """``value`` as numba types it, or :data:`_SKIP` (a float64 array only if ``arrays``:
+    a dataclass field's own, C-contiguous)."""
     if value is None:
         return None
     number = _number(value)
@@ -47,6 +53,9 @@ def _convert(value: Any, as_float: bool = False) -> Any:
         return number
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return view(value)
+    if arrays and isinstance(value, np.ndarray) and value.dtype == np.float64:
+        if value.flags.c_contiguous:
+            return value  # the dataclass's own array: compiled code reads it in place
     if isinstance(value, tuple) and hasattr(value, "_fields"):  # a NamedTuple: as it is
         return value
     if isinstance(value, tuple):
@@ -78,7 +87,7 @@ def view(obj: Any) -> Any:
         raise TypeError(f"a view is made of a dataclass instance, not {type(obj).__name__}")
     values: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
-        value = _convert(getattr(obj, f.name), _is_float(f))
+        value = _convert(getattr(obj, f.name), _is_float(f), arrays=True)
         if value is not _SKIP:
             values[f.name] = value
     for name in _properties(type(obj)):
@@ -111,7 +120,9 @@ def view_class(cls: type, names: tuple[str, ...]) -> type:
 
 def flatten(value: Any) -> list[float]:
     """A view's numbers in field order, nested tuples depth first, as floats (bools as 0/1):
-    what a context array holds for :func:`auv_mj.native.compile.load_view` to read back."""
+    what a context array holds for :func:`auv_mj.native.compile.load_view` to read back. An
+    array is its data's address (exact as a float, :func:`auv_mj.native.ffi.exact_address`)
+    and its shape: the caller keeps the array alive while compiled code reads the view."""
     if isinstance(value, tuple):
         out: list[float] = []
         for item in value:
@@ -119,4 +130,6 @@ def flatten(value: Any) -> list[float]:
         return out
     if isinstance(value, bool | int | float):
         return [float(value)]
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.flags.c_contiguous:
+        return [exact_address(value.ctypes.data), *(float(n) for n in value.shape)]
     raise TypeError(f"a view in a context array holds numbers only, not {type(value).__name__}")

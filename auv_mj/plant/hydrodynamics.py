@@ -18,7 +18,7 @@ from auv_mj.added_mass import (
     planar_passive,
     workspace,
 )
-from auv_mj.currents import body_current
+from auv_mj.currents import added_mass_force, body_current, body_current6, planar_force_in_current
 from auv_mj.disturbances import Disturbance as Eq40  # eq. (40) exactly: type(x) is Eq40
 from auv_mj.disturbances import PlanarDisturbance
 from auv_mj.dynamics import body_velocity
@@ -85,6 +85,7 @@ class Hydrodynamics:
         self._current = [0.0] * 6  # nu_c, 6-DOF order; mutated in place, the handlers read it
         self._current_planar = [0.0, 0.0, 0.0]  # its (u_c, v_c, r_c), for the planar handler
         self._field = None  # an earth-frame current field (auv_mj.currents), or None
+        self._native_field_why = ""  # why the compiled handler cannot sample it ("" : it can)
         self._set_planar_field = lambda field: None  # rebound by _make_planar
         self.fin_command = [0.0, 0.0]  # 6-DOF: commanded rudder and stern-plane angles, rad
         self.ideal = [0.0] * 6  # 6-DOF: an ideal body-frame force/moment input (N, N m)
@@ -135,13 +136,28 @@ class Hydrodynamics:
         its rate nu_c_dot along the motion (:func:`auv_mj.currents.body_current`) enter as
         h(nu_r) + M_A nu_c_dot (docs/plant.md). It replaces the body-frame :attr:`current`
         (which stays as set, unused, while a field is on). With a field the disturbance is
-        called as tau_d(t, nu) (eq. (40) on the f of eq. (3) at nu, as in still water), and
-        the Python handler steps (the compiled one has no fields).
+        called as tau_d(t, nu) (eq. (40) on the f of eq. (3) at nu, as in still water). The
+        compiled handler serves a field whose kind compiles (:mod:`auv_mj.native.fields`),
+        and sees the step the field holds (:meth:`auv_mj.currents.CurrentField.hold`);
+        :attr:`native_why` says why another one steps in Python.
         """
         if field is not None and not callable(getattr(field, "sample", None)):
             raise ValueError(f"current field must have a sample(t, x, y) method, got {field!r}")
+        previous = self._field
+        if previous is not None and hasattr(previous, "latch_into"):
+            previous.latch_into(None)
         self._field = field
         self._set_planar_field(field)
+        self._sync_native_field()
+
+    def _sync_native_field(self) -> None:
+        self._native_field_why = ""
+        native, field = self.native, self._field
+        if native is None:
+            return
+        self._native_field_why = native.set_field(field)
+        if field is not None and native.field is not None:
+            field.latch_into(native.field.hold)
 
     # --- the compiled handler ------------------------------------------------------------
     def enable_native(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -161,15 +177,25 @@ class Hydrodynamics:
             self.native.set_fin_command(self.fin_command)
             self.native.set_ideal(self.ideal)
         self._sync_native_disturbance()
+        self._sync_native_field()
 
     @property
     def native_ready(self) -> bool:
         """True when the compiled handler runs this simulation's hydrodynamics: enabled, the
         disturbance has a compiled form (none, a constant, eq. (40) on the planar hull, or the
         planar eq. (40) on any other through :class:`auv_mj.disturbances.PlanarDisturbance`)
-        and no earth-frame current field is set (the compiled handler serves a body-frame
-        :attr:`current` only)."""
-        return self.native is not None and self._native_disturbance and self._field is None
+        and the earth-frame current field, if any, too (:mod:`auv_mj.native.fields`)."""
+        return self.native is not None and self._native_disturbance and not self._native_field_why
+
+    @property
+    def native_why(self) -> str:
+        """Why the Python handler steps this simulation, in one line ("" when the compiled
+        one does)."""
+        if self.native is None:
+            return "the hydrodynamics run in Python (no compiled code)"
+        if not self._native_disturbance:
+            return "the disturbance has no compiled form"
+        return self._native_field_why
 
     def _sync_native_disturbance(self) -> None:
         self._native_disturbance = False
@@ -252,7 +278,6 @@ class Hydrodynamics:
         moving = False  # nu_c != 0; rebound by set_current (through set_moving below)
         field = None  # an earth-frame current field; rebound by set_current_field
         sample = None  # its sample method
-        a1_, a2_ = a1, a2
 
         def set_moving(flag: bool) -> None:
             nonlocal moving
@@ -281,8 +306,7 @@ class Hydrodynamics:
                 if field is not None:  # earth-frame field: h(nu_r) + M_A nu_c_dot
                     uc, vc, ucd, vcd = body_current(sample(d.time, qpos[0], qpos[1]), c, s,
                                                     xd, yd, r)  # fmt: skip
-                    hx, hy, hn = planar_force(u - uc, v - vc, r, params)
-                    h = (hx + a1_ * ucd, hy + a2_ * vcd, hn)
+                    h = planar_force_in_current(u, v, r, uc, vc, ucd, vcd, params)
                 elif moving:
                     uc, vc, rc = current
                     h = planar_force(u - uc, v - vc, r - rc, params)
@@ -347,25 +371,16 @@ class Hydrodynamics:
                 if field is None:  # a body-frame nu_c, held in the body frame
                     water, water_dot = current, None
                 else:  # the earth-frame field at the body origin: nu_c = R^T V_c, its rate
-                    rot_m = np.array(rot).reshape(3, 3)
-                    ang = np.array(full[3:])
-                    pos, pdot = d.xpos[body], rot_m @ np.array(full[:3])  # the origin's velocity
-                    vx, vy, vxt, vyt, vxx, vxy, vyx, vyy = field.sample(d.time, pos[0], pos[1])
-                    world = np.array((vx, vy, 0.0))
-                    accel = np.array(
-                        (vxt + vxx * pdot[0] + vxy * pdot[1], vyt + vyx * pdot[0] + vyy * pdot[1],
-                         0.0)
-                    )  # fmt: skip
-                    nu_c = rot_m.T @ world
-                    nu_c_dot = rot_m.T @ accel - np.cross(ang, nu_c)
-                    water = (*nu_c.tolist(), 0.0, 0.0, 0.0)
-                    water_dot = np.array((*nu_c_dot.tolist(), 0.0, 0.0, 0.0))
+                    pos = d.xpos[body]
+                    water, water_dot = body_current6(field.sample(d.time, pos[0], pos[1]), rot,
+                                                     full)  # fmt: skip
                 # hydrodynamics on the velocity relative to the water, nu_r = nu - nu_c
                 nu_r = tuple(a - b for a, b in zip(full, water, strict=True))
                 rows = (rot[0:3], rot[3:6], rot[6:9])
                 wrench = [w + x for w, x in zip(hydrodynamics(nu_r, d, rows), dist, strict=True)]
-                if water_dot is not None:
-                    wrench = (np.array(wrench) + added @ water_dot).tolist()  # + M_A nu_c_dot
+                if water_dot is not None:  # + M_A nu_c_dot
+                    extra = added_mass_force(added_flat, water_dot)
+                    wrench = [w + x for w, x in zip(wrench, extra, strict=True)]
                 mujoco.mj_fwdActuation(m, d)  # after the hydrodynamics: they may set ctrl
                 mujoco.mj_fullM(m, d, mass)
                 forces = d.qfrc_passive + d.qfrc_applied + d.qfrc_actuator - d.qfrc_bias
