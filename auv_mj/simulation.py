@@ -111,6 +111,62 @@ def _fmt(*values: float) -> str:
     return ", ".join(f"{v:.3g}" for v in values)
 
 
+class _Blocks:
+    """The logged rows of one run: the block buffer being filled, the reductions of every
+    full block (the metrics' :class:`MetricsAccumulator`), the sink, and every row if kept."""
+
+    def __init__(self, names, sink, keep: bool, estimates) -> None:
+        self.names, self.width, self.sink = names, len(names), sink
+        self.summary = MetricsAccumulator(estimates)
+        self.kept: list[np.ndarray] | None = [] if keep else None
+        self.buf = np.empty((BLOCK_ROWS, self.width))
+        self.rows = 0  # rows filled in buf
+
+    def add(self, row) -> None:
+        """One logged row (the Python loop's); a full buffer goes out at once."""
+        self.buf[self.rows] = row
+        self.rows += 1
+        if self.rows == BLOCK_ROWS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the filled rows of ``buf`` to the reductions and the sink; start a new buffer."""
+        if self.rows == 0:
+            return
+        full = self.buf[: self.rows]
+        self.buf, self.rows = np.empty((BLOCK_ROWS, self.width)), 0
+        block = {name: full[:, i] for i, name in enumerate(self.names)}
+        self.summary(block)
+        if self.kept is not None:
+            self.kept.append(full)
+        if self.sink is not None:
+            try:
+                self.sink(block)
+            except Exception as exc:
+                t0 = float(full[0, 0])
+                raise OutputError(
+                    f"writing the outputs failed (block from t = {t0:.3f} s): "
+                    f"{type(exc).__name__}: {exc}"
+                ) from exc
+
+    def columns(self) -> dict[str, np.ndarray] | None:
+        """Every kept row by column, or None when the rows were only streamed."""
+        if self.kept is None:
+            return None
+        table = np.concatenate(self.kept) if self.kept else np.empty((0, self.width))
+        return {name: table[:, i] for i, name in enumerate(self.names)}
+
+
+class _Progress:
+    """Where a run is and how it ends: the step k and its time t (what a failure quotes),
+    the status and its message, the per-step metrics."""
+
+    def __init__(self) -> None:
+        self.k, self.t = 0, 0.0
+        self.status, self.message = "ok", ""
+        self.acc = StepMetrics()
+
+
 def run(
     scenario: Scenario,
     *,
@@ -135,210 +191,190 @@ def run(
     Raises :class:`SimulationError` (with the partial result) when the simulation itself
     raises, :class:`OutputError` when ``sink`` does; the MuJoCo callback is removed either way.
     """
-    dt = scenario.timestep
-    n_steps = round(scenario.t_end / dt)
-    log_every = scenario.log_every
-    six_dof = scenario.six_dof  # (autopilot params, allocation) for a 6-DOF vehicle
-    plant, disturbance, field, trajectory, controller, params = components(scenario, plant)
-    view_row = plant.log_row if six_dof is not None else None
-    vehicle = plant.params
-    ell = controller.reference_offset(params)  # the reference point of eq. (6)
-    step_controller, log_controller = controller.step, controller.log
-    cstate = controller.initial_state(params)
-    limits = scenario.input_limits
-    caps = scenario.tau_max
-
-    names = schema_for(scenario).names
-    width = len(names)
-    summary = MetricsAccumulator(controller.estimates)
-    if keep_columns is None:
-        keep_columns = sink is None
-    kept: list[np.ndarray] | None = [] if keep_columns else None
-    buf = np.empty((BLOCK_ROWS, width))
-    rows = 0  # rows filled in buf
-    acc = StepMetrics()
-    status, message = "ok", ""
-    report_every = max(1, n_steps // 50)
-    poll_every = min(report_every, POLL_STEPS)
-    model, data = plant.model, plant.data
-    # MuJoCo resets the state to the model's rest pose when it finds a position or an
-    # acceleration "Nan, Inf or huge" (a warning, no error): its warning counters tell
-    bad_pos = data.warning[int(mujoco.mjtWarning.mjWARN_BADQPOS)]
-    bad_acc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-    warned = bad_pos.number + bad_acc.number
-    mj_step = mujoco.mj_step
+    parts = components(scenario, plant)
+    plant, controller = parts[0], parts[4]
+    keep = sink is None if keep_columns is None else keep_columns
+    blocks = _Blocks(schema_for(scenario).names, sink, keep, controller.estimates)
+    loop = _Progress()
     wall0 = time.perf_counter()
-
-    def flush() -> None:
-        """Hand the filled rows of ``buf`` to the reductions and the sink; start a new buffer."""
-        nonlocal buf, rows
-        if rows == 0:
-            return
-        full = buf[:rows]
-        buf, rows = np.empty((BLOCK_ROWS, width)), 0
-        emit(full)
-
-    def emit(full: np.ndarray) -> None:
-        block = {name: full[:, i] for i, name in enumerate(names)}
-        summary(block)
-        if kept is not None:
-            kept.append(full)
-        if sink is not None:
-            try:
-                sink(block)
-            except Exception as exc:
-                t0 = float(full[0, 0])
-                raise OutputError(
-                    f"writing the outputs failed (block from t = {t0:.3f} s): "
-                    f"{type(exc).__name__}: {exc}"
-                ) from exc
-
-    def result(steps: int) -> RunResult:
-        columns = None
-        if kept is not None:
-            table = np.concatenate(kept) if kept else np.empty((0, width))
-            columns = {name: table[:, i] for i, name in enumerate(names)}
-        return RunResult(
-            scenario=scenario,
-            columns=columns,
-            steps=steps,
-            status=status,
-            message=message,
-            wall_time=time.perf_counter() - wall0,
-            limit_time=(acc.over_u * dt, acc.over_r * dt),
-            total_variation=(acc.tv_u, acc.tv_r),
-            summary=summary,
-            engine=engines,
-            engine_reason=reason,
-        )
-
-    k = 0
-    t = 0.0
-    compiled, reason = compiled_loop(scenario, (plant, disturbance, field, trajectory,
-                                                controller, params), buf)  # fmt: skip
+    compiled, reason = compiled_loop(scenario, parts, blocks.buf)
     engines = ("native" if compiled is not None else "python", plant.hydro_engine)
+
+    def result() -> RunResult:
+        dt = scenario.timestep
+        return RunResult(
+            scenario=scenario, columns=blocks.columns(), steps=loop.k, status=loop.status,
+            message=loop.message, wall_time=time.perf_counter() - wall0,
+            limit_time=(loop.acc.over_u * dt, loop.acc.over_r * dt),
+            total_variation=(loop.acc.tv_u, loop.acc.tv_r), summary=blocks.summary,
+            engine=engines, engine_reason=reason,
+        )  # fmt: skip
+
     # MuJoCo's own warnings (printed to stdout and appended to MUJOCO_LOG.TXT in the working
     # folder by default) are collected instead, and the first is quoted if the run diverges
     with _warnings_collected() as mj_warnings:
         try:
             with plant:
                 if compiled is not None:
-                    k = 0
-                    step_first = False
-                    next_report = 0
-                    polled = stop is not None or progress is not None
-                    while True:
-                        start = rows
-                        k, rows, code = compiled.advance(
-                            step_first, k, buf, rows, poll_every, polled
-                        )
-                        compiled.finish(buf, start, rows)
-                        step_first = True
-                        t = k * dt
-                        if code == FULL:
-                            flush()
-                        elif code in (DIVERGED, RESET):
-                            meas = tuple(compiled.out[:6].tolist())
-                            status = "diverged"
-                            reset = code == RESET
-                            message = _divergence_message(t, meas, reset)
-                            if reset and mj_warnings:
-                                message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
-                            break
-                        elif code == RUNAWAY:
-                            status = "diverged"
-                            message = _runaway_message(t, *compiled.out[:2].tolist())
-                            break
-                        elif code == BAD_INPUT:  # the 6-DOF plant refuses it
-                            raise compiled.input_error()
-                        elif code == BAD_LOG:
-                            raise ValueError(
-                                f"{type(controller).__name__}.log returned other than the "
-                                f"{width - len(LOOP_SIGNALS)} values its signals declare"
-                            )
-                        if code == DONE:
-                            break
-                        if progress is not None and k >= next_report:
-                            progress(t)
-                            next_report = k + report_every
-                        if stop is not None and k % poll_every == 0 and stop():
-                            status, message = "interrupted", f"interrupted at t = {t:.3f} s"
-                            break
-                    acc = compiled.args["acc"]
+                    _compiled_steps(scenario, compiled, controller, blocks, loop, mj_warnings,
+                                    progress, stop)  # fmt: skip
                 else:  # the Python loop: the reference, and any component
-                    for k in range(n_steps):
-                        t = k * dt
-                        meas = plant.state
-                        x, y, _, u, v, r = meas
-                        reset = bad_pos.number + bad_acc.number != warned
-                        if not state_ok(u, v, r) or reset:
-                            status = "diverged"
-                            message = _divergence_message(t, meas, reset)
-                            if reset and mj_warnings:
-                                message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
-                            break
-                        ref = trajectory.sample(t)
-                        disturbance.hold(t)
-                        if field is not None:
-                            field.hold(t)
-                        command, cstate, info = step_controller(meas, ref, cstate, params, dt)
-                        tau_u, tau_r = command
-                        tau_u, tau_r = clamp(tau_u, tau_r, limits)
-                        if not command_ok(tau_u, tau_r):
-                            status = "diverged"
-                            message = _runaway_message(t, tau_u, tau_r)
-                            break
-                        plant.set_input(tau_u, tau_r)
-                        acc = accumulate(acc, tau_u, tau_r, caps)
-
-                        if k % log_every == 0:
-                            tau_d = disturbance(t, (u, v, r))
-                            row = list(loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d))
-                            if field is None:
-                                ctx = LogContext(t, meas, ref, tau_d, vehicle)
-                                row += log_controller(info, params, ctx)
-                                if view_row is not None:
-                                    row += view_row()
-                            else:  # the current acts as the body-frame force tau_c on top
-                                total, logged = current_columns(
-                                    field.sample(t, x, y), meas, tau_d, vehicle
-                                )
-                                ctx = LogContext(t, meas, ref, total, vehicle)
-                                row += log_controller(info, params, ctx)
-                                if view_row is not None:
-                                    row += view_row()
-                                row += logged
-                            buf[rows] = row
-                            rows += 1
-                            if rows == BLOCK_ROWS:
-                                flush()
-                        if progress is not None and k % report_every == 0:
-                            progress(t)
-                        if stop is not None and k % poll_every == 0 and stop():
-                            status, message = "interrupted", f"interrupted at t = {t:.3f} s"
-                            break
-                        mj_step(model, data)
-                    else:
-                        k = n_steps
+                    _python_steps(scenario, parts, blocks, loop, mj_warnings, progress, stop)
         except OutputError:
             raise
         except KeyboardInterrupt as exc:  # a signal's GRACE timer (auv_mj.errors), or user code
             if stop is None:
                 raise
             if not stop():
-                status = "error"
-                message = f"simulation failed at t = {t:.3f} s: {describe(exc, __file__)}"
-                flush()
-                raise SimulationError(message, result(k)) from exc
-            status, message = "interrupted", f"interrupted at t = {t:.3f} s"
+                loop.status = "error"
+                loop.message = f"simulation failed at t = {loop.t:.3f} s: {describe(exc, __file__)}"
+                blocks.flush()
+                raise SimulationError(loop.message, result()) from exc
+            loop.status, loop.message = "interrupted", f"interrupted at t = {loop.t:.3f} s"
         except (Exception, SystemExit) as exc:  # SystemExit: user code must not end the program
-            status = "error"
+            loop.status = "error"
             detail = str(exc) if isinstance(exc, CallbackError) else describe(exc, __file__)
-            message = f"simulation failed at t = {t:.3f} s: {detail}"
-            flush()  # what was simulated up to the failure
-            raise SimulationError(message, result(k)) from exc
-    flush()
-    return result(k)
+            loop.message = f"simulation failed at t = {loop.t:.3f} s: {detail}"
+            blocks.flush()  # what was simulated up to the failure
+            raise SimulationError(loop.message, result()) from exc
+    blocks.flush()
+    return result()
+
+
+def _polling(scenario: Scenario) -> tuple[int, int]:
+    """(report_every, poll_every): the steps between progress reports (about 2 % of the run)
+    and between polls of stop()."""
+    report_every = max(1, round(scenario.t_end / scenario.timestep) // 50)
+    return report_every, min(report_every, POLL_STEPS)
+
+
+def _diverged(loop: _Progress, meas, reset: bool, mj_warnings: list[str]) -> None:
+    loop.status = "diverged"
+    loop.message = _divergence_message(loop.t, meas, reset)
+    if reset and mj_warnings:
+        loop.message += f" (MuJoCo: {' '.join(mj_warnings[0].split())})"
+
+
+def _compiled_steps(scenario, compiled, controller, blocks, loop, mj_warnings, progress, stop):
+    """The compiled loop: the driver steps between return points (a full block, a poll
+    point, the end, a divergence) and this acts on each, as the Python loop does."""
+    dt = scenario.timestep
+    report_every, poll_every = _polling(scenario)
+    step_first, next_report = False, 0
+    polled = stop is not None or progress is not None
+    while True:
+        start = blocks.rows
+        loop.k, blocks.rows, code = compiled.advance(
+            step_first, loop.k, blocks.buf, blocks.rows, poll_every, polled
+        )
+        compiled.finish(blocks.buf, start, blocks.rows)
+        step_first = True
+        loop.t = loop.k * dt
+        if code == FULL:
+            blocks.flush()
+        elif code in (DIVERGED, RESET):
+            _diverged(loop, tuple(compiled.out[:6].tolist()), code == RESET, mj_warnings)
+            break
+        elif code == RUNAWAY:
+            loop.status = "diverged"
+            loop.message = _runaway_message(loop.t, *compiled.out[:2].tolist())
+            break
+        elif code == BAD_INPUT:  # the 6-DOF plant refuses it
+            raise compiled.input_error()
+        elif code == BAD_LOG:
+            raise ValueError(
+                f"{type(controller).__name__}.log returned other than the "
+                f"{blocks.width - len(LOOP_SIGNALS)} values its signals declare"
+            )
+        if code == DONE:
+            break
+        if progress is not None and loop.k >= next_report:
+            progress(loop.t)
+            next_report = loop.k + report_every
+        if stop is not None and loop.k % poll_every == 0 and stop():
+            loop.status, loop.message = "interrupted", f"interrupted at t = {loop.t:.3f} s"
+            break
+    loop.acc = compiled.args["acc"]
+
+
+def _python_steps(scenario, parts, blocks, loop, mj_warnings, progress, stop):
+    """The Python loop (see the module docstring): every step in plain Python."""
+    plant, disturbance, field, trajectory, controller, params = parts
+    dt, log_every = scenario.timestep, scenario.log_every
+    n_steps = round(scenario.t_end / dt)
+    limits, caps = scenario.input_limits, scenario.tau_max
+    report_every, poll_every = _polling(scenario)
+    step_controller = controller.step
+    cstate = controller.initial_state(params)
+    row_of = _row_maker(scenario, parts)
+    model, data, mj_step = plant.model, plant.data, mujoco.mj_step
+    # MuJoCo resets the state to the model's rest pose when it finds a position or an
+    # acceleration "Nan, Inf or huge" (a warning, no error): its warning counters tell
+    bad_pos = data.warning[int(mujoco.mjtWarning.mjWARN_BADQPOS)]
+    bad_acc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
+    warned = bad_pos.number + bad_acc.number
+    acc = loop.acc
+    for k in range(n_steps):
+        t = k * dt
+        loop.k, loop.t = k, t
+        meas = plant.state
+        u, v, r = meas[3], meas[4], meas[5]
+        reset = bad_pos.number + bad_acc.number != warned
+        if not state_ok(u, v, r) or reset:
+            _diverged(loop, meas, reset, mj_warnings)
+            break
+        ref = trajectory.sample(t)
+        disturbance.hold(t)
+        if field is not None:
+            field.hold(t)
+        command, cstate, info = step_controller(meas, ref, cstate, params, dt)
+        tau_u, tau_r = command
+        tau_u, tau_r = clamp(tau_u, tau_r, limits)
+        if not command_ok(tau_u, tau_r):
+            loop.status = "diverged"
+            loop.message = _runaway_message(t, tau_u, tau_r)
+            break
+        plant.set_input(tau_u, tau_r)
+        acc = loop.acc = accumulate(acc, tau_u, tau_r, caps)
+        if k % log_every == 0:
+            blocks.add(row_of(t, meas, ref, tau_u, tau_r, info))
+        if progress is not None and k % report_every == 0:
+            progress(t)
+        if stop is not None and k % poll_every == 0 and stop():
+            loop.status, loop.message = "interrupted", f"interrupted at t = {t:.3f} s"
+            break
+        mj_step(model, data)
+    else:
+        loop.k = n_steps
+
+
+def _row_maker(scenario, parts):
+    """``row(t, meas, ref, tau_u, tau_r, info)``: one logged row of the Python loop, the
+    schema's columns in order (the loop's with the true disturbance of eq. (40) at the
+    measured velocity, the controller's, the 6-DOF view's, the current's)."""
+    plant, disturbance, field, _, controller, params = parts
+    view_row = plant.log_row if scenario.six_dof is not None else None
+    vehicle = plant.params
+    ell = controller.reference_offset(params)  # the reference point of eq. (6)
+    log_controller = controller.log
+
+    def row(t, meas, ref, tau_u, tau_r, info) -> list[float]:
+        tau_d = disturbance(t, (meas[3], meas[4], meas[5]))
+        values = list(loop_row(t, meas, ref, ell, tau_u, tau_r, tau_d))
+        if field is None:
+            values += log_controller(info, params, LogContext(t, meas, ref, tau_d, vehicle))
+            if view_row is not None:
+                values += view_row()
+            return values
+        # the current acts as the body-frame force tau_c on top: the DO estimates the total
+        total, logged = current_columns(field.sample(t, meas[0], meas[1]), meas, tau_d, vehicle)
+        values += log_controller(info, params, LogContext(t, meas, ref, total, vehicle))
+        if view_row is not None:
+            values += view_row()
+        values += logged
+        return values
+
+    return row
 
 
 def components(scenario: Scenario, plant=None) -> tuple:

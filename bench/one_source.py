@@ -11,7 +11,7 @@ which come from the same moments, rather than the absolute times):
 - ``case1_sinks``: the same with the CSV and figure-series sinks ``auv-mj run`` streams to
   (what ``metrics.json``'s ``wall_time`` measures, without the recording);
 - ``los_pid``: ``examples/los_pid.toml`` (a user's controller, outside the package), no sinks;
-- ``current``: ``case1_current`` (an ocean current: the Python engine), no sinks;
+- ``current``: ``case1_current`` (an ocean current, compiled as every kind is), no sinks;
 - ``floor6``, ``six``: bare ``mj_step`` RK4 at 10 ms on ``remus100_6dof`` and the compiled
   closed loop ``case1_6dof`` (60 s);
 - compile costs, each a fresh interpreter running 1 s: Case 1 on an empty numba cache (a

@@ -22,8 +22,11 @@ The handlers only read MuJoCo's arrays and call the functions the Python handler
 eq. (40) of :mod:`auv_mj.disturbances`, and for the 6-DOF vehicle (:data:`SIX_DOF`) the
 forces of :mod:`auv_mj.hydro6` with the fins' commands and the ideal wrench the context
 holds (:meth:`Context.set_fin_command`, :meth:`Context.set_ideal`, kept up to date by
-:class:`auv_mj.plant.SixDofPlant`). Both handlers round as the Python ones do
-(``tests/test_native.py`` compares them bit for bit).
+:class:`auv_mj.plant.SixDofPlant`). An earth-frame current field is sampled through its
+kind's compiled sampler (:mod:`auv_mj.native.fields`, :meth:`Context.set_field`) and enters
+through :mod:`auv_mj.currents`' ``body_current``/``planar_force_in_current`` (planar) and
+``body_current6``/``added_mass_force`` (general), as in the Python handlers. Both handlers
+round as the Python ones do (``tests/test_native.py`` compares them bit for bit).
 """
 
 from __future__ import annotations
@@ -200,8 +203,9 @@ def six_dof_forces(ctx, rot, nu_r, out):
 @jit
 def general(m, d, ctx):
     """:meth:`auv_mj.plant.Hydrodynamics._make_general`'s handler, compiled, for a body-frame
-    current and no disturbance, a constant one or the planar eq. (40) of the nominal model
-    (on nu, as the Python handler hands the disturbance nu), with
+    current or an earth-frame field (:data:`FIELD`) and no disturbance, a constant one or
+    the planar eq. (40) of the nominal model (on nu, as the Python handler hands the
+    disturbance nu), with
     :func:`auv_mj.hydro.body_force` (GENERAL) or the 6-DOF vehicle's forces (SIX_DOF,
     :func:`six_dof_forces`) and the full M_A of the context."""
     nv = np.int64(ctx[G_NV])
