@@ -448,19 +448,25 @@ def _compiled_wrap_angle():
     return _WRAP[0]
 
 
-def test_runs_on_threads_agree_with_runs_one_after_another():
-    names = ["case1", "case2", "case3", "case4"]
-    serial = {n: simulation.run(builtin(n, ("t_end", 60.0))) for n in names}
+def _on_threads(scenarios: dict) -> dict:
+    """``simulation.run`` of each scenario, all at once, one thread each."""
     threaded: dict[str, simulation.RunResult] = {}
 
     def work(name):
-        threaded[name] = simulation.run(builtin(name, ("t_end", 60.0)))
+        threaded[name] = simulation.run(scenarios[name])
 
-    threads = [threading.Thread(target=work, args=(n,)) for n in names]
+    threads = [threading.Thread(target=work, args=(n,)) for n in scenarios]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
+    return threaded
+
+
+def test_runs_on_threads_agree_with_runs_one_after_another():
+    names = ["case1", "case2", "case3", "case4"]
+    serial = {n: simulation.run(builtin(n, ("t_end", 60.0))) for n in names}
+    threaded = _on_threads({n: builtin(n, ("t_end", 60.0)) for n in names})
     for n in names:
         assert threaded[n].engine == ("native", "native")
         _assert_same(serial[n], threaded[n])
@@ -943,16 +949,7 @@ def test_runs_with_different_current_kinds_on_threads_agree_with_serial_runs(tmp
         for kind in KINDS
     }  # fmt: skip
     serial = {kind: simulation.run(sc) for kind, sc in cases.items()}
-    threaded: dict[str, simulation.RunResult] = {}
-
-    def work(kind):
-        threaded[kind] = simulation.run(cases[kind])
-
-    threads = [threading.Thread(target=work, args=(k,)) for k in cases]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    threaded = _on_threads(cases)
     for kind in cases:
         assert threaded[kind].engine == ("native", "native")
         _assert_same(serial[kind], threaded[kind])

@@ -252,40 +252,45 @@ class ClosureCache(TreeCache):
 _SPECIALISED: dict[str, Any] = {}
 
 
-def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
-    """The compiled driver ``factory(*components)``, one per set of components in a process,
-    cached on disk under their identities and the sources they reach."""
-    key = identity((factory, *components))
-    with _LOCK:
-        compiled = _SPECIALISED.get(key)
-        if compiled is None:
-            driver = factory(*components)
-            files = set(compilable(driver))
-            stamp = source_stamp(files | {inspect.getsourcefile(factory)})
-            compiled = numba.njit(**OPTIONS)(driver)
-            compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(driver)
-            _SPECIALISED[key] = compiled
-        return compiled
-
-
-def specialise_cfunc(factory: Callable[..., pytypes.FunctionType], signature, *components: Any):
-    """:func:`specialise` for a C function: ``factory(*components)`` compiled as a
-    ``numba.cfunc`` of ``signature`` (its ``address`` is a C function pointer), one per set
-    of components in a process, cached on disk under their identities and the sources they
-    reach."""
-    key = identity((factory, *components)) + f"|{signature}"
+def _specialised(key: str, factory, components, build):
+    """The compiled ``factory(*components)`` under ``key``, made once in a process by
+    ``build(function, cache)`` with the disk cache of its identities and sources."""
     with _LOCK:
         compiled = _SPECIALISED.get(key)
         if compiled is None:
             function = factory(*components)
             files = set(compilable(function))
             stamp = source_stamp(files | {inspect.getsourcefile(factory)})
-            compiled = CFunc(function, sigutils.normalize_signature(signature), locals={},
-                             options=dict(OPTIONS))  # fmt: skip
-            compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(function)
-            compiled.compile()
-            _SPECIALISED[key] = compiled
+            cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(function)
+            compiled = _SPECIALISED[key] = build(function, cache)
         return compiled
+
+
+def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
+    """The compiled driver ``factory(*components)``, one per set of components in a process,
+    cached on disk under their identities and the sources they reach."""
+
+    def build(driver, cache):
+        compiled = numba.njit(**OPTIONS)(driver)
+        compiled._cache = cache
+        return compiled
+
+    return _specialised(identity((factory, *components)), factory, components, build)
+
+
+def specialise_cfunc(factory: Callable[..., pytypes.FunctionType], signature, *components: Any):
+    """:func:`specialise` for a C function: ``factory(*components)`` compiled at once as a
+    ``numba.cfunc`` of ``signature`` (its ``address`` is a C function pointer)."""
+
+    def build(function, cache):
+        compiled = CFunc(function, sigutils.normalize_signature(signature), locals={},
+                         options=dict(OPTIONS))  # fmt: skip
+        compiled._cache = cache
+        compiled.compile()
+        return compiled
+
+    key = identity((factory, *components)) + f"|{signature}"
+    return _specialised(key, factory, components, build)
 
 
 _NOISE = (
