@@ -172,9 +172,11 @@ def _current_logger(log):
     return row
 
 
-def planar_driver(control, log, sample):
+def planar_driver(control, log, sample, with_field):
     """The compiled loop over the planar hull for these components (:func:`pure.bind` forms
-    of the controller's ``step`` and ``log`` and the trajectory's ``sample``)."""
+    of the controller's ``step`` and ``log`` and the trajectory's ``sample``), with an ocean
+    current's field if ``with_field`` (a constant: a run without one compiles no current
+    code)."""
     command, logged = _commander(control, sample), _logger(log)
     logged_current = _current_logger(log)
 
@@ -182,12 +184,12 @@ def planar_driver(control, log, sample):
         m, d, step_first, k, n_steps, return_at, dt, log_every,
         qpos, qvel, ctrl, warned, ctx, noise, ts,
         path, ctl, params, cstate, limits, caps, acc, buf, rows, vehicle, dist, ell, out,
-        field, has_field,
+        field,
     ):  # fmt: skip
         """Steps k, k+1, ... (after ``mj_step`` if ``step_first``) until a return point:
         the step ``return_at`` (after its logging, before its ``mj_step``), a full ``buf``,
         the end, or a divergence. Returns (k, rows, code, cstate, acc); ``out`` holds the
-        state or command that diverged. ``field`` is a current's block (``has_field``), held
+        state or command that diverged. ``field`` is a current's block (``with_field``), held
         at every step as :meth:`auv_mj.currents.CurrentField.hold` holds it."""
         mp, dp = as_pointer(m), as_pointer(d)
         stepping = step_first
@@ -207,7 +209,7 @@ def planar_driver(control, log, sample):
             if not state_ok(u, v, r) or reset:
                 out[0], out[1], out[2], out[3], out[4], out[5] = meas
                 return k, rows, RESET if reset else DIVERGED, cstate, acc
-            if has_field:
+            if with_field:
                 field[fields.HELD] = t
             ref, held, cstate, info, tau_u, tau_r = command(
                 t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits
@@ -220,7 +222,7 @@ def planar_driver(control, log, sample):
             acc = accumulate(acc, tau_u, tau_r, caps)
             full = False
             if k % log_every == 0:
-                if has_field:
+                if with_field:
                     written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
                                              dist, vehicle, ctl, info, params, (), field)
                 else:
@@ -255,10 +257,10 @@ def _state6(qpos, qvel, work):
 WORK_SIZE = 22  # _state6's scratch: two rotations (9 each), a unit quaternion
 
 
-def six_dof_driver(control, log, sample, allocate):
+def six_dof_driver(control, log, sample, allocate, with_field):
     """:func:`planar_driver` on a 6-DOF vehicle through its
     :class:`auv_mj.horizontal6.HorizontalView`; ``allocate`` is the :func:`pure.bind` form
-    of the view's allocation's ``apply``."""
+    of the view's allocation's ``apply``; ``with_field`` as there."""
     command, logged = _commander(control, sample), _logger(log)
     logged_current = _current_logger(log)
 
@@ -267,7 +269,7 @@ def six_dof_driver(control, log, sample, allocate):
         qpos, qvel, act, ctrl, warned, ctx, noise, ts,
         path, ctl, params, cstate, limits, caps, acc, buf, rows, vehicle, dist, ell, out,
         six, depth, alloc, pilot, psi, rudder_cmd, ids, view_dt, view_log, work,
-        field, has_field,
+        field,
     ):  # fmt: skip
         """:func:`planar_driver`'s ``advance`` through the view: its state (psi unwrapped
         from ``psi``), the controller, then its ``set_input`` (the autopilot on ``depth``
@@ -296,7 +298,7 @@ def six_dof_driver(control, log, sample, allocate):
             if not state_ok(u, v, r) or reset:
                 out[0], out[1], out[2], out[3], out[4], out[5] = meas
                 return k, rows, RESET if reset else DIVERGED, cstate, acc, pilot, psi, rudder_cmd
-            if has_field:
+            if with_field:
                 field[fields.HELD] = t
             ref, held, cstate, info, tau_u, tau_r = command(
                 t, meas, ctx, noise, ts, path, ctl, params, cstate, dt, limits
@@ -322,12 +324,15 @@ def six_dof_driver(control, log, sample, allocate):
             if k % log_every == 0:
                 extra = (z, depth.depth, phi, theta, pilot.theta_d, w, p, q,
                          delta_r, delta_s, rudder_cmd, rpm)  # fmt: skip
-                if has_field and view_log:
-                    written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
-                                             dist, vehicle, ctl, info, params, extra, field)
-                elif has_field:
-                    written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
-                                             dist, vehicle, ctl, info, params, (), field)
+                if with_field:
+                    if view_log:
+                        written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r,
+                                                 held, dist, vehicle, ctl, info, params, extra,
+                                                 field)  # fmt: skip
+                    else:
+                        written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r,
+                                                 held, dist, vehicle, ctl, info, params, (),
+                                                 field)  # fmt: skip
                 elif view_log:
                     written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
                                      vehicle, ctl, info, params, extra)  # fmt: skip
@@ -441,11 +446,11 @@ class Compiled:
         }  # fmt: skip
         block = plant.hydro.native.field  # a current's fields.FieldBlock, or None
         self.args["field"] = fields.NO_FIELD if block is None else block.array
-        self.args["has_field"] = block is not None
+        self._with_field = block is not None
         self.out = self.args["out"]
 
     def _driver(self):
-        return pure.specialise(planar_driver, *self._components)
+        return pure.specialise(planar_driver, *self._components, self._with_field)
 
     def prepare(self, buf) -> str:
         """Compile the driver for this run's arguments (or load it from the disk cache, one
@@ -516,7 +521,7 @@ class Compiled6(Compiled):
         )  # fmt: skip
 
     def _driver(self):
-        return pure.specialise(six_dof_driver, *self._components)
+        return pure.specialise(six_dof_driver, *self._components, self._with_field)
 
     def _keep(self, result):
         k, rows, code, cstate, acc, pilot, psi, rudder_cmd = result
