@@ -890,6 +890,12 @@ def vortex_sample(data, held, t, x, y):
             0.0, -w, w, 0.0)  # fmt: skip
 
 
+def lookup_sample(data, held, t, x, y):
+    """Outside the compiled subset: a float method numba does not have."""
+    numerator, denominator = data.w.as_integer_ratio()
+    return (numerator / denominator, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
 def _register_kinds(monkeypatch):
     class Vortex(currents.CurrentField):
         kind = "test_vortex"
@@ -908,7 +914,14 @@ def _register_kinds(monkeypatch):
         def sample(self, t, x, y):
             return (self.speed, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
+    class Lookup(Vortex):  # a sample_data outside the compiled subset
+        sample_data = staticmethod(lookup_sample)
+
     monkeypatch.setattr(currents, "KINDS", dict(currents.KINDS))
+    currents.register_current(currents.CurrentKind(
+        "test_lookup", {"w": 0.1, "growth": 0.0}, "test", lambda t, b: t,
+        lambda t, t_end: Lookup(t),
+    ))  # fmt: skip
     currents.register_current(currents.CurrentKind(
         "test_vortex", {"w": 0.004, "growth": 0.01}, "test", lambda t, b: t,
         lambda t, t_end: Vortex(t),
@@ -922,8 +935,8 @@ def _register_kinds(monkeypatch):
 def test_a_users_current_kind_runs_compiled_or_says_why_not(monkeypatch):
     """A kind registered with register_current whose sample_data is in the compilable subset
     runs on the compiled engine and writes the Python engine's bytes; one that overrides
-    sample instead runs the Python loop, and the summary's reason (metrics.json's
-    engine.why_python) says why in one line."""
+    sample instead, or whose sample_data does not compile, runs the Python loop, and the
+    summary's reason (metrics.json's engine.why_python) says why in one line."""
     from auv_mj import outputs
 
     _register_kinds(monkeypatch)
@@ -938,6 +951,11 @@ def test_a_users_current_kind_runs_compiled_or_says_why_not(monkeypatch):
     why = outputs.metrics(result)["engine"]["why_python"]
     assert why == result.engine_reason and "\n" not in why
     assert "Opaque has no sample_data" in why
+    result = simulation.run(builtin("case1", ("t_end", 2.0), ("current.kind", "test_lookup")))
+    assert result.engine == ("python", "python") and result.status == "ok"
+    why = result.engine_reason
+    assert why.startswith("current not compiled: ") and "as_integer_ratio" in why, why
+    assert "\n" not in why
 
 
 def test_runs_with_different_current_kinds_on_threads_agree_with_serial_runs(tmp_path):
