@@ -1,12 +1,12 @@
 """The closed loop: a controller from ``controllers/`` driving the MuJoCo plant, every step.
 
 At every physics step k (time t = k dt): measure the plant state, sample the desired
-trajectory, latch the disturbance noise, call the controller's ``step`` (its own states,
-xi and tau_c for CT, advance by forward Euler over the step with the measurement held, as
-:mod:`controllers.ct` documents), apply the command (held over the step, clamped if the
-scenario's actuators clamp), log every ``log_every``-th step, then ``mj_step``. The
-disturbance of eq. (40) itself is evaluated inside the hydrodynamics callback at every
-integrator stage.
+trajectory, latch the disturbance noise (and hold an ocean current's field), call the
+controller's ``step`` (its own states, xi and tau_c for CT, advance by forward Euler over the
+step with the measurement held, as :mod:`controllers.ct` documents), apply the command (held
+over the step, clamped if the scenario's actuators clamp), log every ``log_every``-th step,
+then ``mj_step``. The disturbance of eq. (40) itself is evaluated inside the hydrodynamics
+callback at every integrator stage.
 
 Memory does not grow with the run's length: logged samples are collected in blocks of
 :data:`BLOCK_ROWS` rows and each full block is handed to ``sink`` (the CSV writer, the Rerun

@@ -14,7 +14,10 @@ that does not compile runs the Python loop with the compiler's reason in its sum
 loop over a 6-DOF vehicle flown through :class:`auv_mj.horizontal6.HorizontalView` (its state
 read from the free joint, the depth autopilot and the allocation of ``controllers/depth.py``,
 the fin commands and the ideal wrench into the 6-DOF hydrodynamics' context, the view's
-:data:`auv_mj.signals.SIX_DOF_SIGNALS` after the controller's columns). A driver returns to
+:data:`auv_mj.signals.SIX_DOF_SIGNALS` after the controller's columns). With an ocean current
+(``with_field``, a constant of the driver) either driver holds the field's block at every
+step and logs the current's columns (:func:`auv_mj.current_step.current_columns`), as the
+Python loop does. A driver returns to
 Python when a block of rows is full, at every ``stop``/progress poll point and when the run
 ends, so :mod:`auv_mj.simulation` hands blocks to the sinks and polls ``stop()`` at exactly
 the steps the Python loop does.
