@@ -36,7 +36,9 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numba
+from numba.core import sigutils
 from numba.core.caching import IndexDataCacheFile
+from numba.core.ccallback import CFunc
 from numba.extending import overload, register_jitable
 
 from auv_mj.native.compile import OPTIONS, STAMP, TreeCache, c_remainder
@@ -199,6 +201,8 @@ def identity(obj: Any) -> str:
         return f"{obj.__module__}.{obj.__qualname__}[{code}]({cells})"
     if isinstance(obj, type):
         return f"{obj.__module__}.{obj.__qualname__}"
+    if isinstance(obj, numba.types.Type):  # e.g. a view's type: its name says its fields
+        return f"numba:{obj}"
     if obj is None or isinstance(obj, bool | int | float | str):
         return repr(obj)
     if isinstance(obj, tuple):
@@ -248,20 +252,45 @@ class ClosureCache(TreeCache):
 _SPECIALISED: dict[str, Any] = {}
 
 
-def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
-    """The compiled driver ``factory(*components)``, one per set of components in a process,
-    cached on disk under their identities and the sources they reach."""
-    key = identity((factory, *components))
+def _specialised(key: str, factory, components, build):
+    """The compiled ``factory(*components)`` under ``key``, made once in a process by
+    ``build(function, cache)`` with the disk cache of its identities and sources."""
     with _LOCK:
         compiled = _SPECIALISED.get(key)
         if compiled is None:
-            driver = factory(*components)
-            files = set(compilable(driver))
+            function = factory(*components)
+            files = set(compilable(function))
             stamp = source_stamp(files | {inspect.getsourcefile(factory)})
-            compiled = numba.njit(**OPTIONS)(driver)
-            compiled._cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(driver)
-            _SPECIALISED[key] = compiled
+            cache = type("ClosureCache", (ClosureCache,), {"stamp": stamp})(function)
+            compiled = _SPECIALISED[key] = build(function, cache)
         return compiled
+
+
+def specialise(factory: Callable[..., pytypes.FunctionType], *components: Any):
+    """The compiled driver ``factory(*components)``, one per set of components in a process,
+    cached on disk under their identities and the sources they reach."""
+
+    def build(driver, cache):
+        compiled = numba.njit(**OPTIONS)(driver)
+        compiled._cache = cache
+        return compiled
+
+    return _specialised(identity((factory, *components)), factory, components, build)
+
+
+def specialise_cfunc(factory: Callable[..., pytypes.FunctionType], signature, *components: Any):
+    """:func:`specialise` for a C function: ``factory(*components)`` compiled at once as a
+    ``numba.cfunc`` of ``signature`` (its ``address`` is a C function pointer)."""
+
+    def build(function, cache):
+        compiled = CFunc(function, sigutils.normalize_signature(signature), locals={},
+                         options=dict(OPTIONS))  # fmt: skip
+        compiled._cache = cache
+        compiled.compile()
+        return compiled
+
+    key = identity((factory, *components)) + f"|{signature}"
+    return _specialised(key, factory, components, build)
 
 
 _NOISE = (
