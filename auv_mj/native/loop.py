@@ -35,6 +35,7 @@ import numpy as np
 from numba import literal_unroll, types
 from numba.extending import overload
 
+from auv_mj.attitude import free_body_velocity, rotation_to_euler
 from auv_mj.controllers.base import LogContext
 from auv_mj.controllers.depth import (
     AutopilotState,
@@ -74,7 +75,6 @@ from auv_mj.native.compile import (
     mju_quat2Mat,
 )
 from auv_mj.native.views import view
-from auv_mj.plant import free_body_velocity, rotation_to_euler
 from auv_mj.signals import unwrap_to
 
 BAD_QPOS, BAD_QACC = mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQACC

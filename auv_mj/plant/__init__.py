@@ -22,11 +22,12 @@ equations of motion, rigid plus added mass, for the current acceleration and app
 The package, by what each module holds: :mod:`~auv_mj.plant.model` (the compiled MJCF and what
 is read from it), :mod:`~auv_mj.plant.hydrodynamics` (the callback's Python handlers),
 :mod:`~auv_mj.plant.planar` (:class:`Plant`), :mod:`~auv_mj.plant.general` (any other joint
-tree), :mod:`~auv_mj.plant.six_dof` (the 6-DOF vehicle) and :mod:`~auv_mj.plant.attitude`
-(Euler angles, quaternions and a free body's velocity in plain floats).
+tree) and :mod:`~auv_mj.plant.six_dof` (the 6-DOF vehicle). Euler angles, quaternions and a
+free body's velocity in plain floats are :mod:`auv_mj.attitude`'s (the compiled loop calls
+them too).
 """
 
-from auv_mj.plant.attitude import euler_to_quat, free_body_velocity, rotation_to_euler
+from auv_mj.attitude import euler_to_quat, free_body_velocity, rotation_to_euler
 from auv_mj.plant.general import GeneralPlant, GeneralState
 from auv_mj.plant.hydrodynamics import (
     NU_NAMES,

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from auv_mj import vehicles
-from auv_mj.plant.attitude import euler_to_quat, free_body_velocity, rotation_to_euler
+from auv_mj.attitude import euler_to_quat, free_body_velocity, rotation_to_euler
 from auv_mj.plant.general import GeneralPlant
 from auv_mj.plant.planar import MAX_INPUT
 
