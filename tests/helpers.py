@@ -8,9 +8,13 @@ need them, so that importing this module costs nothing.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import json
+import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_mj.native.ffi import COMPILE_NOTICE
+from auv_mj.scenario import DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]  # the repository's root
 
@@ -44,6 +49,62 @@ tests' general (6-DOF) path, `.format(x=..., y=..., psi=...)`."""
 
 # ----------------------------------------------------------------------------- the CLI
 
+AUV = [sys.executable, "-m", "auv_mj"]
+"""``auv-mj`` as a real process (a fresh interpreter): for what only a process shows (exit
+statuses, signals, what reaches the file descriptors)."""
+QUIET = ["--quiet", "--no-record"]
+"""No progress lines, no recording."""
+SHORT = [*QUIET, "--set", "t_end=20"]
+"""A 20 s run, quiet, without a recording."""
+DT = DEFAULTS["simulation"]["timestep"]
+"""The default step; step counts in the tests follow from it."""
+CASE1_10X = 10 * 200.0 * math.pi
+"""Ten times Case 1's length, s: a run long enough to be stopped while it simulates."""
+
+
+def steps_to(t: float) -> int:
+    """Whole default steps completed before the evaluation at time ``t`` (a step's start)."""
+    return math.floor(t / DT + 1e-9)
+
+
+def metrics_of(folder: Path) -> dict:
+    """A run folder's ``metrics.json``."""
+    return json.loads((folder / "metrics.json").read_text())
+
+
+def listing(folder: Path) -> set[str]:
+    """Every path under ``folder``, relative to it."""
+    return {str(p.relative_to(folder)) for p in folder.rglob("*")}
+
+
+def tiny_spec(folder: Path, name: str = "tiny") -> Path:
+    """A sweep spec of two 2 s runs of Case 1 (two values of ``controller.l``), in ``folder``."""
+    spec = folder / f"{name}.toml"
+    spec.write_text(
+        f'name = "{name}"\nbase = "case1"\n[set]\nt_end = 2.0\n'
+        '[[axes]]\nkey = "controller.l"\nvalues = [0.3, 0.4]\n'
+    )
+    return spec
+
+
+@contextlib.contextmanager
+def within(seconds: float):
+    """Fail instead of hanging: after ``seconds`` s, SIGALRM raises ``AssertionError`` in the
+    block (it also ends a blocking system call, e.g. opening a FIFO no writer opens). The
+    commands' own signal handling (:func:`auv_mj.errors.signal_flag`) keeps and restores
+    this handler and clears the timer when a command ends, so use one block per command."""
+
+    def expire(signum, frame):
+        raise AssertionError(f"still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
 
 def run_cli(args: list[str]) -> tuple[int, str, str]:
     """``auv-mj ARGS`` in this process: (exit status, stdout, stderr)."""
@@ -69,11 +130,37 @@ def one_line(text: str) -> str:
 # ----------------------------------------------------------------------------- scenarios
 
 
+def fake_disturbance(value: float | None, after: float = 0.5):
+    """A Disturbance stand-in (to monkeypatch ``simulation.Disturbance``): zero, then ``value``
+    (or raises ZeroDivisionError if value is None) at the RK4 stages after ``after`` s (never
+    at a step's start, where the logger also calls it)."""
+
+    class Fake:
+        def __init__(self, params, vehicle, t_end):
+            self.vehicle = vehicle
+
+        def hold(self, t):
+            pass
+
+        def __call__(self, t, nu):
+            if t > after + 1e-9:
+                if value is None:
+                    raise ZeroDivisionError("test disturbance")
+                return (value, 0.0, 0.0)
+            return (0.0, 0.0, 0.0)
+
+    return Fake
+
+
 def builtin(name: str, *overrides: tuple[str, object]):
     """The built-in scenario ``name`` resolved with ``--set``-like ``(key, value)`` overrides."""
     from auv_mj.scenario import load_table, resolve
 
     return resolve(load_table(name)[0], list(overrides))
+
+
+LOG_EVERY = builtin("case1").log_every
+"""Steps between logged rows at the default settings."""
 
 
 @functools.cache

@@ -6,7 +6,8 @@
   systems framework. The bare names ``controllers`` and ``viz`` are never imported
   (``auv_mj.controllers``, ``auv_mj.viz``: see auv_mj/__init__.py).
 - No network, unpickling, ``eval`` or ``exec`` in the package (auv_mj/, controllers/, viz/);
-  Dask's client is imported only inside the function that needs it.
+  Dask's client is imported only inside the function that needs it. At run time, a run and a
+  replay open no network socket (traced with strace, where the machine has it).
 
 ruff checks the source; a fresh interpreter checks what importing the controllers really
 loads, which no linter sees (imports behind imports, dynamic imports).
@@ -15,6 +16,8 @@ loads, which no linter sees (imports behind imports, dynamic imports).
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 
@@ -203,3 +206,30 @@ def test_the_package_is_the_same_in_a_checkout_as_in_a_wheel():
     assert out[1] == str(ROOT / "viz" / "__init__.py")
     assert out[2] == "auv_mj.controllers.ct"
     assert out[3:8] == ["no tests", "no bench", "no docs", "no examples", "no models"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("strace") is None, reason="needs strace")
+def test_run_and_replay_open_no_network_socket(tmp_path):
+    trace = tmp_path / "trace"
+    out = tmp_path / "run"
+    py = sys.executable
+    script = (
+        f"{py} -m auv_mj run case1 --out {out} --quiet --set t_end=1 && {py} -m auv_mj replay {out}"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    strace = ["strace", "-f", "--seccomp-bpf", "-qq", "-e", "trace=%network", "-e", "signal=none"]
+    proc = subprocess.run(
+        [*strace, "-o", str(trace), "sh", "-c", script],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=180,
+        check=False,
+    )
+    if proc.returncode != 0 and (not trace.exists() or "strace:" in proc.stderr):
+        pytest.skip(f"strace cannot trace here: {proc.stderr.strip()[:200]}")
+    assert proc.returncode == 0, proc.stderr
+    # local AF_UNIX socket pairs (threads talking inside a process) are no network
+    inet = [line for line in trace.read_text().splitlines() if "AF_INET" in line]
+    assert not inet, inet[:5]

@@ -1,11 +1,16 @@
-"""The recordings `auv-mj run` and `compare` write: equal to the CSV, complete, verifiable."""
+"""The recordings `auv-mj run` and `compare` write: equal to the CSV, complete, verifiable,
+and the same contents for the same scenario (``rerun rrd compare`` finds two equal; their
+bytes differ only by Rerun's own row ids)."""
 
 from __future__ import annotations
+
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 from auv_mj.viz.recording import SIGNALS
-from helpers import ns, read_chunks, read_series, verify
+from helpers import ns, read_chunks, read_series, run_cli, verify
 
 from auv_mj import outputs
 from auv_mj.cli import main
@@ -94,3 +99,52 @@ def test_no_record_writes_no_recording(tmp_path):
     out = tmp_path / "nr"
     assert main(["run", "--out", str(out), "--set", "t_end=5.0", "--no-record", *QUIET]) == 0
     assert not (out / "recording.rrd").exists()
+
+
+def _recorded_twice(tmp_path) -> list[Path]:
+    args = ["run", "case1", "--quiet", "--set", "t_end=5", "--set", "disturbance.seed=7"]
+    paths = []
+    for i in range(2):
+        assert run_cli([*args, "--out", str(tmp_path / f"r{i}")])[0] == 0
+        paths.append(tmp_path / f"r{i}" / "recording.rrd")
+    return paths
+
+
+def _contents(path: Path) -> list:
+    """Every chunk's entity, kind and columns, without Rerun's own row ids (TUIDs), as
+    sorted text."""
+    from helpers import read_chunks
+
+    _, chunks = read_chunks(path)
+    out = []
+    for chunk in chunks:
+        batch = chunk.to_record_batch()
+        columns = {n: batch.column(n).to_pylist() for n in batch.schema.names if "RowId" not in n}
+        out.append(repr((chunk.entity_path, chunk.is_static, sorted(columns.items()))))
+    return sorted(out)  # Rerun's batcher flushes from a thread: chunks may come in any order
+
+
+def test_the_same_scenario_records_the_same_contents(tmp_path):
+    from auv_mj.viz.recording import summarize
+
+    paths = _recorded_twice(tmp_path)
+    ids = {summarize(p)["recording_id"] for p in paths}
+    assert len(ids) == 1 and None not in ids
+    first, second = (_contents(p) for p in paths)
+    assert len(first) > 20 and first == second
+    text = "".join(first)
+    assert "wall_time" not in text and "RecordingInfo:start_time" not in text
+
+
+@pytest.mark.slow  # the rerun CLI, a subprocess
+def test_rerun_rrd_compare_finds_two_recordings_of_the_same_scenario_equal(tmp_path):
+    from helpers import rerun_cli, rerun_env
+
+    paths = _recorded_twice(tmp_path)
+    done = subprocess.run(
+        [*rerun_cli(), "rrd", "compare", "--unordered", *map(str, paths)],
+        capture_output=True, text=True, env=rerun_env(tmp_path / "home"), timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    # the bytes differ: Rerun gives every chunk and row a time-based id (docs/performance.md)
+    assert paths[0].read_bytes() != paths[1].read_bytes()

@@ -1,31 +1,30 @@
-"""The shortcuts of the hot path (issue 5) change nothing but speed.
+"""The MuJoCo callback registry (auv_mj.callbacks).
 
 - A single registered plant's handler is installed as ``mjcb_control`` itself; it must still
   leave every other ``MjData`` untouched, and the dispatcher must take over as soon as a
   second simulation registers.
-- The plant hands eq. (40) the f of eq. (3) from its own solve (``Disturbance.of_f``); that
-  must give the same motion as evaluating the disturbance from (t, nu), nu = (u, v, r).
-- ``bench/run.py --quick`` runs and writes its report (nothing about time is asserted).
+- An exception inside the callback is one clear line naming the callback and the time, no
+  callback stays installed, and the next simulation runs normally.
 """
 
 from __future__ import annotations
 
-import math
-import subprocess
-import sys
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
+from helpers import (
+    DT,
+    QUIET,
+    builtin,
+    fake_disturbance,
+    metrics_of,
+    one_line,
+    run_cli,
+    steps_to,
+)
 
-from auv_mj import callbacks
-from auv_mj.disturbances import Disturbance, DisturbanceParams
-from auv_mj.dynamics import f_uvr
-from auv_mj.params import REMUS100
+from auv_mj import callbacks, outputs, simulation
 from auv_mj.plant import Plant
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bare_copy(plant: Plant) -> tuple[mujoco.MjData, mujoco.MjData]:
@@ -95,54 +94,30 @@ def test_a_foreign_callback_blocks_registration_without_registering():
         mujoco.set_mjcb_control(None)
 
 
-def _run(plant: Plant, disturbance, noise: Disturbance, n: int = 3000) -> np.ndarray:
-    plant.reset((0.0, -2.0, 0.3), (0.5, 0.1, 0.05))
-    plant.set_disturbance(disturbance)
-    states = np.empty((n, 6))
-    with plant:
-        for k in range(n):
-            noise.hold(k * plant.model.opt.timestep)  # the runner latches the noise per step
-            plant.set_input(18.0, 6.0 * math.sin(0.05 * k))
-            plant.step()
-            states[k] = plant.state
-    return states
-
-
-def test_eq40_through_the_plants_f_matches_eq40_from_the_state():
-    plant = Plant.load(input_limits=None)
-    dist = Disturbance(DisturbanceParams(), REMUS100, 30.0)
-    assert callable(dist.of_f)
-    fast = _run(plant, dist, dist)
-    assert plant.hydro._disturbance_f is not None  # the shortcut was taken
-
-    def from_state(t, nu):  # the same disturbance, seen only as tau_d(t, nu)
-        return dist(t, nu)
-
-    slow = _run(plant, from_state, dist)
-    assert plant.hydro._disturbance_f is None
-    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-11)
-    # and the two forms of eq. (40) agree at a state
-    f = f_uvr(0.4, -0.1, 0.2, REMUS100)
-    assert dist(3.0, (0.4, -0.1, 0.2)) == dist.of_f(3.0, *f)
-
-
-def test_eq40_shortcut_is_not_taken_for_another_vehicle():
-    plant = Plant.load(input_limits=None)
-    other = REMUS100.replace(Y_vdot=-60.0)
-    plant.set_disturbance(Disturbance(DisturbanceParams(), other, 10.0))
-    assert plant.hydro._disturbance_f is None  # f must be eq. (3) of the disturbance's model
-
-
-@pytest.mark.slow
-def test_bench_quick_runs_and_writes_its_report(tmp_path):
-    doc = tmp_path / "performance.md"
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "run.py"), "--quick", "--write", "--doc", str(doc)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=600,
+def test_an_exception_in_the_callback_is_one_line_keeps_the_run_and_the_next_run_works(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(simulation, "Disturbance", fake_disturbance(None))
+    out = tmp_path / "broken"
+    status, _, stderr = run_cli(["run", "case1", "--out", str(out), "--quiet", "--set", "t_end=5"])
+    assert status == 1
+    line = one_line(stderr)
+    assert "hydrodynamics callback (mjcb_control) failed at t = 0.505 s" in line
+    assert "ZeroDivisionError: test disturbance" in line and "kept in" in line
+    assert mujoco.get_mjcb_control() is None and not callbacks.installed()
+    # what was simulated is kept, every file finished, status "error"
+    m = metrics_of(out)
+    assert (
+        m["status"] == "error" and m["steps"] == steps_to(0.505) and "mjcb_control" in m["message"]
     )
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert doc.read_text().strip()  # its wording is the report's, not a contract
-    assert (tmp_path / "figures" / "accuracy_vs_cost.png").stat().st_size > 10_000
+    assert outputs.read_csv(out / "timeseries.csv")["t"][-1] == 0.5
+    assert (out / "recording.rrd").is_file() and not list(out.glob("*.partial"))
+
+    monkeypatch.undo()
+    again = tmp_path / "again"
+    status, _, _ = run_cli(["run", "case1", "--out", str(again), *QUIET, "--set", "t_end=5"])
+    assert status == 0 and metrics_of(again)["steps"] == round(5.0 / DT)
+    reference = simulation.run(builtin("case1", ("t_end", 5.0)))
+    assert (
+        outputs.read_csv(again / "timeseries.csv")["x"].tolist() == reference.columns["x"].tolist()
+    )
