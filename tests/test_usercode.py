@@ -1,8 +1,8 @@
-"""User code as a hostile user writes it: controllers that break their declaration, raise
-``SystemExit`` or ``KeyboardInterrupt``, end the program at import, sleep or loop forever
-while a signal arrives, and plug-ins that fail to load. Everything runs in this process
-through ``auv_mj.cli.main`` (signals are sent to this process by a timer thread; their
-handlers run on the main thread, where the controller sleeps), so the cases are cheap.
+"""User code (auv_mj.usercode) as a hostile user writes it: controllers that break their
+declaration, raise ``SystemExit`` or ``KeyboardInterrupt``, end the program at import, sleep
+or loop forever while a signal arrives, and plug-ins that fail to load. Everything runs in
+this process through ``auv_mj.cli.main`` (signals are sent to this process by a timer thread;
+their handlers run on the main thread, where the controller sleeps), so the cases are cheap.
 """
 
 from __future__ import annotations

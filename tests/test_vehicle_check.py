@@ -1,4 +1,4 @@
-"""A user's vehicle folder, broken in every way the hostile test found, is refused before any
+"""A user's vehicle folder, broken in each way a user can break it, is refused before any
 output is written: exit 2, one line naming the file and the field (``auv_mj.vehicle_check``
 for the MJCF against its type, ``auv_mj.vehicles`` for the declaration, ``SixDofParams`` for
 the signs of the coefficients). In this process: the folders are registered through the API
