@@ -13,7 +13,6 @@ import random
 import select
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -37,7 +36,7 @@ def test_bad_input_through_the_real_entry_point_has_no_traceback(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text("[controller]\nmu = nan\n")
     proc = subprocess.run(
-        [sys.executable, "-m", "auv_mj", "run", str(path), "--out", str(tmp_path / "o")],
+        [*AUV, "run", str(path), "--out", str(tmp_path / "o")],
         capture_output=True,
         text=True,
         timeout=120,
@@ -49,7 +48,7 @@ def test_bad_input_through_the_real_entry_point_has_no_traceback(tmp_path):
 
 
 def _start_long_run(out: Path, *, record: bool) -> subprocess.Popen:
-    args = [sys.executable, "-m", "auv_mj", "run", "case1", "--out", str(out)]
+    args = [*AUV, "run", "case1", "--out", str(out)]
     args += ["--set", f"t_end={CASE1_10X!r}"] + ([] if record else ["--no-record"])
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

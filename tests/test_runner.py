@@ -7,11 +7,10 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 
 import mujoco
 import pytest
-from helpers import QUIET, metrics_of, one_line, run_cli
+from helpers import AUV, QUIET, metrics_of, one_line, run_cli
 
 from auv_mj import outdir, outputs
 
@@ -54,7 +53,7 @@ def test_same_scenario_and_seed_give_identical_outputs_across_runs_and_processes
     args = ["run", "case1", *QUIET, "--set", "t_end=30", "--set", "disturbance.seed=7"]
     procs = [
         subprocess.Popen(
-            [sys.executable, "-m", "auv_mj", *args, "--out", str(tmp_path / f"p{i}")],
+            [*AUV, *args, "--out", str(tmp_path / f"p{i}")],
             env=os.environ | {"PYTHONHASHSEED": str(i)},
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 from helpers import (
+    AUV,
     CASE1_10X,
     DT,
     LOG_EVERY,
@@ -69,7 +70,7 @@ def test_a_controller_whose_states_blow_up_is_diverged_not_a_hang(tmp_path):
     # when handed such a control inside the callback, so the run must stop before: in a
     # subprocess, so that a regression fails on the timeout instead of hanging the tests.
     out = tmp_path / "do"
-    cmd = [sys.executable, "-m", "auv_mj", "run", "case1", "--out", str(out), *QUIET]
+    cmd = [*AUV, "run", "case1", "--out", str(out), *QUIET]
     proc = subprocess.run(
         [*cmd, "--set", "controller.K1=1e6"],
         capture_output=True,
