@@ -2,9 +2,15 @@
 
 Markers (declared in pyproject.toml): ``slow`` is a full case (628 s simulated or more), a
 subprocess (the entry point, the rerun CLI, ruff, a fresh interpreter, a worker pool), a
-signal, a benchmark, a convergence study (one history at several step sizes) or dozens of
+signal, a convergence study (one history at several step sizes) or dozens of
 whole runs. ``python -m pytest -q`` runs everything; ``python -m pytest -q -m "not slow"`` is
 the quick inner loop.
+
+Parallel runs (pytest-xdist, ``-n auto --dist loadgroup`` in pyproject.toml): each test goes
+to whichever worker is free, except that the tests sharing a costly fixture run on one worker,
+so that the fixture is made once (:func:`pytest_collection_modifyitems`): the users of a
+module-scoped fixture stay together per module, the users of a session-scoped one of this
+folder (``case_run``) per fixture.
 
 The suite leaves nothing in the checkout but pytest's own ``.pytest_cache/``: MuJoCo's
 warnings raised outside a run (whose loop collects its own) become Python warnings instead
@@ -58,3 +64,27 @@ def case_run(tmp_path_factory) -> Callable[[str], Path]:
         return done[name]
 
     return get
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Under xdist, an ``xdist_group`` for every test that uses a module- or session-scoped
+    fixture of the tests' own (``--dist loadgroup`` sends a group to one worker)."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        shared = [
+            (fixturedef.scope, name)
+            for name in info.names_closure
+            for fixturedef in info.name2fixturedefs.get(name, ())
+            if fixturedef.scope in ("module", "session") and fixturedef.baseid
+        ]
+        if any(scope == "session" for scope, _ in shared):
+            group = min(name for scope, name in shared if scope == "session")
+        elif shared:
+            group = item.nodeid.split("::")[0]
+        else:
+            continue
+        item.add_marker(pytest.mark.xdist_group(group))
