@@ -12,16 +12,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from helpers import (
-    DT,
-    QUIET,
-    builtin,
-    fake_disturbance,
-    metrics_of,
-    one_line,
-    run_cli,
-    steps_to,
-)
+from helpers import DT, QUIET, builtin, fake_disturbance, metrics_of, one_line, run_cli, steps_to
 
 from auv_mj import callbacks, outputs, simulation
 from auv_mj.plant import Plant
