@@ -4,6 +4,7 @@ reading results (the run's summary, `comparison.md`, `replay` without a display)
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 
@@ -184,6 +185,9 @@ def test_a_compile_that_takes_long_says_so_once_and_a_cache_load_says_nothing(
 
     monkeypatch.setattr(ffi, "COMPILE_NOTICE_AFTER", 0.05)
     monkeypatch.setattr(ffi, "_NOTICED", threading.Event())
+    # the lock between processes is not what is timed here: another process of this checkout
+    # (another test worker) holding it would make the quick block look like a compile
+    monkeypatch.setattr(ffi, "_file_lock", contextlib.nullcontext)
     with ffi.compile_lock():
         pass  # a quick block (a cache load)
     time.sleep(0.15)
