@@ -236,7 +236,9 @@ class RunSinks:
 
     The compiled loop releases the GIL while it steps, so the CSV's text and the recording's
     columns are made while the next block is simulated. The recorder (and Rerun's import) is
-    made on that thread with the first block, once the run has done its own imports. A write
+    made here, before the run starts: imported on that thread during the run, Rerun held the
+    GIL against the loop's returns from compiled code (Case 1's loop 1.07 s instead of 0.65 s,
+    the whole command no faster). A write
     that fails is raised by the next block handed over (the simulation then stops with an
     :class:`auv_mj.simulation.OutputError`) or by :meth:`close`; nothing is written after it.
     At most :data:`QUEUED_BLOCKS` blocks wait, so memory stays bounded.
@@ -256,6 +258,10 @@ class RunSinks:
             self._recording = (reserve(partial_path(self._rrd)), info, scenario.to_toml())
         self._queue: queue.Queue = queue.Queue(maxsize=QUEUED_BLOCKS)
         self._error: BaseException | None = None
+        try:
+            self._start_recording()
+        except Exception as exc:  # raised by the first block, as a failed write is
+            self._error = exc
         self._thread = threading.Thread(target=self._write, name="auv-mj outputs", daemon=True)
         self._thread.start()
 
@@ -284,7 +290,7 @@ class RunSinks:
     def _start_recording(self) -> None:
         if self._recording is None:
             return
-        from auv_mj.viz.recording import RunRecorder  # Rerun: 0.4 s to import, on this thread
+        from auv_mj.viz.recording import RunRecorder  # deferred: Rerun, 0.4 s to import
 
         path, info, toml = self._recording
         self._recording = None
