@@ -201,16 +201,10 @@ def six_dof_forces(ctx, rot, nu_r, out):
 
 
 @jit
-def general(m, d, ctx):
-    """:meth:`auv_mj.plant.Hydrodynamics._make_general`'s handler, compiled, for a body-frame
-    current or an earth-frame field (:data:`FIELD`) and no disturbance, a constant one or
-    the planar eq. (40) of the nominal model (on nu, as the Python handler hands the
-    disturbance nu), with
-    :func:`auv_mj.hydro.body_force` (GENERAL) or the 6-DOF vehicle's forces (SIX_DOF,
-    :func:`six_dof_forces`) and the full M_A of the context."""
-    nv = np.int64(ctx[G_NV])
-    body = np.int32(ctx[G_BODY])
-    work = np.int64(ctx[G_WORK])
+def _scratch(work, nv):
+    """The general handler's arrays, carved from the simulation's scratch block at ``work``
+    (:func:`work_size` doubles): MuJoCo's Jacobians and their rates, the mass matrix, the
+    summed forces, the body wrench and the solve's :class:`auv_mj.added_mass.Workspace`."""
     jacp, at = _slice(work, 0, 3 * nv)
     jacr, at = _slice(work, at, 3 * nv)
     jacp_dot, at = _slice(work, at, 3 * nv)
@@ -229,6 +223,23 @@ def general(m, d, ctx):
     nu_dot, at = _slice(work, at, 6)
     out, at = _slice(work, at, nv)
     ws = added_mass.Workspace(jac, nu, c, wpr, jta, rhs, lhs, w, nu_dot, out)
+    return jacp, jacr, jacp_dot, jacr_dot, mass, forces, wrench, ws
+
+
+@jit
+def general(m, d, ctx):
+    """:meth:`auv_mj.plant.Hydrodynamics._make_general`'s handler, compiled, for a body-frame
+    current or an earth-frame field (:data:`FIELD`) and no disturbance, a constant one or
+    the planar eq. (40) of the nominal model (on nu, as the Python handler hands the
+    disturbance nu), with
+    :func:`auv_mj.hydro.body_force` (GENERAL) or the 6-DOF vehicle's forces (SIX_DOF,
+    :func:`six_dof_forces`) and the full M_A of the context."""
+    nv = np.int64(ctx[G_NV])
+    body = np.int32(ctx[G_BODY])
+    jacp, jacr, jacp_dot, jacr_dot, mass, forces, wrench, ws = _scratch(
+        np.int64(ctx[G_WORK]), nv
+    )
+    nu, out = ws.nu, ws.out
     point = np.int64(ctx[G_XPOS]) + 24 * np.int64(body)  # xpos[body]
     mj_jacBody(m, d, as_pointer(jacp.ctypes.data), as_pointer(jacr.ctypes.data), body)
     mj_jacDot(
