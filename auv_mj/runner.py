@@ -253,15 +253,14 @@ class RunSinks:
         self.figure_series = outputs.FigureSeries(names, expected_rows(scenario))
         self.recorder = None
         self._rrd = out / "recording.rrd"
-        self._recording = None
-        if info is not None:
-            self._recording = (reserve(partial_path(self._rrd)), info, scenario.to_toml())
         self._queue: queue.Queue = queue.Queue(maxsize=QUEUED_BLOCKS)
         self._error: BaseException | None = None
-        try:
-            self._start_recording()
-        except Exception as exc:  # raised by the first block, as a failed write is
-            self._error = exc
+        if info is not None:
+            path, toml = reserve(partial_path(self._rrd)), scenario.to_toml()
+            try:
+                self.recorder = _recorder(path, info, toml)
+            except Exception as exc:  # raised by the first block, as a failed write is
+                self._error = exc
         self._thread = threading.Thread(target=self._write, name="auv-mj outputs", daemon=True)
         self._thread.start()
 
@@ -280,22 +279,11 @@ class RunSinks:
         while (block := self._queue.get()) is not _END:
             if self._error is None:
                 try:
-                    self._start_recording()
                     self.csv(block)
                     if self.recorder is not None:
                         self.recorder.log_block(block)
                 except BaseException as exc:  # raised on the run's thread
                     self._error = exc
-
-    def _start_recording(self) -> None:
-        if self._recording is None:
-            return
-        from auv_mj.viz.recording import RunRecorder  # deferred: Rerun, 0.4 s to import
-
-        path, info, toml = self._recording
-        self._recording = None
-        self.recorder = RunRecorder(path, info, recording_id=recording_id(toml))
-        self.recorder.set_scenario(toml)
 
     def _join(self) -> None:
         if self._thread.is_alive():
@@ -305,11 +293,6 @@ class RunSinks:
     def close(self) -> None:
         """Every block written, the CSV renamed into place; raises a write's failure."""
         self._join()
-        if self._error is None:
-            try:
-                self._start_recording()  # a run that logged no block still records
-            except BaseException as exc:
-                self._error = exc
         if self._error is not None:
             raise self._error
         self.csv.close()
@@ -331,6 +314,15 @@ class RunSinks:
         if self.recorder is not None:
             with contextlib.suppress(Exception):
                 self.recorder.finish(None, status=f"error: {type(exc).__name__}: {exc}")
+
+
+def _recorder(path: Path, info: dict, toml: str):
+    """A run's :class:`auv_mj.viz.recording.RunRecorder` into ``path``, its scenario set."""
+    from auv_mj.viz.recording import RunRecorder  # deferred: Rerun, 0.4 s to import
+
+    recorder = RunRecorder(path, info, recording_id=recording_id(toml))
+    recorder.set_scenario(toml)
+    return recorder
 
 
 QUEUED_BLOCKS = 4

@@ -175,26 +175,19 @@ def _current_logger(log):
     return row
 
 
-def _six_dof_logger(log, with_field):
-    """The 6-DOF loop's row: :func:`_logger`'s, or :func:`_current_logger`'s with a current
-    (``with_field``, a constant as in :func:`planar_driver`), ending with the view's columns
-    ``extra`` when ``view_log`` (a branch each: a tuple of them and an empty one are two
-    types)."""
+def _row_logger(log, with_field):
+    """A logged row: :func:`_logger`'s, or :func:`_current_logger`'s with a current
+    (``with_field``, a constant as in :func:`planar_driver`: a run without one compiles no
+    current code), ending with ``extra``."""
     logged, logged_current = _logger(log), _current_logger(log)
 
     def row(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist, vehicle, ctl, info,
-            params, extra, view_log, field):  # fmt: skip
+            params, extra, field):  # fmt: skip
         if with_field:
-            if view_log:
-                return logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
-                                      vehicle, ctl, info, params, extra, field)  # fmt: skip
             return logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
-                                  vehicle, ctl, info, params, (), field)  # fmt: skip
-        if view_log:
-            return logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist, vehicle,
-                          ctl, info, params, extra)  # fmt: skip
+                                  vehicle, ctl, info, params, extra, field)  # fmt: skip
         return logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist, vehicle, ctl,
-                      info, params, ())  # fmt: skip
+                      info, params, extra)  # fmt: skip
 
     return row
 
@@ -204,8 +197,7 @@ def planar_driver(control, log, sample, with_field):
     of the controller's ``step`` and ``log`` and the trajectory's ``sample``), with an ocean
     current's field if ``with_field`` (a constant: a run without one compiles no current
     code)."""
-    command, logged = _commander(control, sample), _logger(log)
-    logged_current = _current_logger(log)
+    command, logged = _commander(control, sample), _row_logger(log, with_field)
 
     def advance(
         m, d, step_first, k, n_steps, return_at, dt, log_every,
@@ -249,12 +241,8 @@ def planar_driver(control, log, sample, with_field):
             acc = accumulate(acc, tau_u, tau_r, caps)
             full = False
             if k % log_every == 0:
-                if with_field:
-                    written = logged_current(buf, rows, t, meas, ref, ell, tau_u, tau_r, held,
-                                             dist, vehicle, ctl, info, params, (), field)
-                else:
-                    written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
-                                     vehicle, ctl, info, params, ())  # fmt: skip
+                written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                 vehicle, ctl, info, params, (), field)  # fmt: skip
                 if written != buf.shape[1]:
                     return k, rows, BAD_LOG, cstate, acc
                 rows += 1
@@ -288,7 +276,7 @@ def six_dof_driver(control, log, sample, allocate, with_field):
     """:func:`planar_driver` on a 6-DOF vehicle through its
     :class:`auv_mj.horizontal6.HorizontalView`; ``allocate`` is the :func:`pure.bind` form
     of the view's allocation's ``apply``; ``with_field`` as there."""
-    command, logged6 = _commander(control, sample), _six_dof_logger(log, with_field)
+    command, logged = _commander(control, sample), _row_logger(log, with_field)
 
     def advance6(
         m, d, step_first, k, n_steps, return_at, dt, log_every,
@@ -350,8 +338,12 @@ def six_dof_driver(control, log, sample, allocate, with_field):
             if k % log_every == 0:
                 extra = (z, depth.depth, phi, theta, pilot.theta_d, w, p, q,
                          delta_r, delta_s, rudder_cmd, rpm)  # fmt: skip
-                written = logged6(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
-                                  vehicle, ctl, info, params, extra, view_log, field)  # fmt: skip
+                if view_log:  # a branch each: a tuple of the view's columns and () are two types
+                    written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                     vehicle, ctl, info, params, extra, field)  # fmt: skip
+                else:
+                    written = logged(buf, rows, t, meas, ref, ell, tau_u, tau_r, held, dist,
+                                     vehicle, ctl, info, params, (), field)  # fmt: skip
                 if written != buf.shape[1]:
                     return k, rows, BAD_LOG, cstate, acc, pilot, psi, rudder_cmd
                 rows += 1
