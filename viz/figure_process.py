@@ -264,4 +264,8 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    # every PNG is written and closed, the answer sent and flushed: the interpreter's teardown
+    # of matplotlib and numpy (0.3 to 0.4 s, which the run waits for) is skipped
+    sys.stdout.flush()
+    os._exit(status)
