@@ -132,9 +132,10 @@ def figures_alongside() -> bool:
     """Whether a run's figures are drawn by a child process (:envvar:`AUV_MJ_FIGURES`:
     ``alongside``, ``here``, or ``auto``, the default): ``auto`` draws alongside when this
     process has not imported matplotlib (the child takes its import, about 0.4 s, off the
-    run's path; a process that has it draws here) and a core is free (the 1-minute load
-    average at most the cores this process may use, less one: the child costs 0.1 to 0.45 s
-    more CPU, which pays off only on a core nobody else needs; docs/performance.md). An
+    run's path; a process that has it draws here) and a core is free on average (the
+    1-minute load average below the cores this process may use: the child costs about 0.5 s
+    more CPU, which pays off only on a core nobody else needs; at a load of 1 to 1.3 on 2
+    cores it saved 0.8 s, at 5 to 7 it cost 1.6 to 2.2 s; docs/performance.md). An
     InputError for another value."""
     mode = os.environ.get(FIGURES_ENV, "auto").strip().lower() or "auto"
     if mode not in FIGURES_CHOICES:
@@ -142,7 +143,7 @@ def figures_alongside() -> bool:
     if mode != "auto":
         return mode == "alongside"
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return "matplotlib" not in sys.modules and os.getloadavg()[0] <= (cores or 1) - 1
+    return "matplotlib" not in sys.modules and os.getloadavg()[0] < (cores or 1)
 
 
 def _write_outputs(scenario, out: Path, record: bool, quiet: bool, stop, note, drawer) -> dict:
@@ -175,11 +176,13 @@ def _write_outputs(scenario, out: Path, record: bool, quiet: bool, stop, note, d
         if sinks.finish_recording(outputs.without_timing(values), result.status):
             note(out / "recording.rrd")
     except BaseException as exc:
+        # before the abandoned figures free their space
+        full = isinstance(exc, Exception) and _disk_full(out)
         sinks.abort(exc)
         if started:  # outputs failed: the figures are abandoned, as if never started
             drawer.close()
             shutil.rmtree(out / "figures.partial", ignore_errors=True)
-        if isinstance(exc, Exception) and _disk_full(out):
+        if full:
             # a writer that reports a full disk in its own words (Rerun's file sink says only
             # that its thread stopped): say what happened
             raise OSError(errno.ENOSPC, f"No space left on device for {out}") from exc
@@ -194,7 +197,7 @@ def _simulate(scenario, sinks: RunSinks, quiet: bool, stop):
     from auv_mj.simulation import SimulationError, run
 
     try:
-        with interruptible():  # user code runs in the loop: a signal ends it within a second
+        with interruptible(), prompt_handover():  # a signal ends it within a second
             return run(
                 scenario, sink=sinks, progress=progress_printer(scenario.t_end, quiet), stop=stop
             )
@@ -234,14 +237,17 @@ class RunSinks:
     ``timeseries.csv`` and (given ``info``) ``recording.rrd``, written in block order on a
     thread of their own, and the figures' series, kept on the caller's thread.
 
-    The compiled loop releases the GIL while it steps, so the CSV's text and the recording's
-    columns are made while the next block is simulated. The recorder (and Rerun's import) is
-    made here, before the run starts: imported on that thread during the run, Rerun held the
-    GIL against the loop's returns from compiled code (Case 1's loop 1.07 s instead of 0.65 s,
-    the whole command no faster). A write
-    that fails is raised by the next block handed over (the simulation then stops with an
-    :class:`auv_mj.simulation.OutputError`) or by :meth:`close`; nothing is written after it.
-    At most :data:`QUEUED_BLOCKS` blocks wait, so memory stays bounded.
+    The compiled loop releases the GIL while it steps, so the CSV's text is made while the
+    next block is simulated. The recording holds its blocks until :meth:`close` (the loop has
+    ended) or until more than :data:`HELD_BLOCKS` wait, and only then is its recorder made
+    and Rerun imported: that import holds the GIL for about 0.5 s, which made before the run
+    delayed the loop's start, and made during it delayed the loop's returns from compiled code
+    (Case 1's ``wall_time`` 1.07 s instead of 0.65 s); made after the loop it overlaps the
+    figures, drawn by then in their own process (docs/performance.md, "The whole command").
+    A write that fails (the recorder's making included) is raised by the next block handed
+    over (the simulation then stops with an :class:`auv_mj.simulation.OutputError`) or by
+    :meth:`close`; nothing is written after it. At most :data:`QUEUED_BLOCKS` blocks wait to
+    be written and :data:`HELD_BLOCKS` for the recording, so memory stays bounded.
     """
 
     def __init__(self, scenario, out: Path, info: dict | None):
@@ -255,12 +261,9 @@ class RunSinks:
         self._rrd = out / "recording.rrd"
         self._queue: queue.Queue = queue.Queue(maxsize=QUEUED_BLOCKS)
         self._error: BaseException | None = None
+        self._recording = None
         if info is not None:
-            path, toml = reserve(partial_path(self._rrd)), scenario.to_toml()
-            try:
-                self.recorder = _recorder(path, info, toml)
-            except Exception as exc:  # raised by the first block, as a failed write is
-                self._error = exc
+            self._recording = (reserve(partial_path(self._rrd)), info, scenario.to_toml())
         self._thread = threading.Thread(target=self._write, name="auv-mj outputs", daemon=True)
         self._thread.start()
 
@@ -276,14 +279,30 @@ class RunSinks:
         self._queue.put(block)
 
     def _write(self) -> None:
+        held: list = []  # blocks for the recording, until its recorder is made
         while (block := self._queue.get()) is not _END:
             if self._error is None:
                 try:
                     self.csv(block)
-                    if self.recorder is not None:
-                        self.recorder.log_block(block)
+                    if self._recording is not None:
+                        held.append(block)
+                        if len(held) > HELD_BLOCKS:
+                            self._record(held)
                 except BaseException as exc:  # raised on the run's thread
                     self._error = exc
+        if self._error is None and self._recording is not None:
+            try:
+                self._record(held)
+            except BaseException as exc:  # raised by close
+                self._error = exc
+
+    def _record(self, held: list) -> None:
+        """The recorder made if it is not yet (Rerun imported), ``held``'s blocks logged."""
+        if self.recorder is None:
+            self.recorder = _recorder(*self._recording)
+        for block in held:
+            self.recorder.log_block(block)
+        held.clear()
 
     def _join(self) -> None:
         if self._thread.is_alive():
@@ -325,8 +344,38 @@ def _recorder(path: Path, info: dict, toml: str):
     return recorder
 
 
+HANDOVER_INTERVAL = 1e-4
+"""The interpreter's switch interval (s) while a run's loop steps beside its writing thread."""
+_handover = {"depth": 0, "saved": 0.0}
+_handover_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def prompt_handover():
+    """Python's switch interval at :data:`HANDOVER_INTERVAL` inside the block (the runs on
+    this process's threads counted; the old value back when the last one ends). The compiled
+    loop returns to Python at every block and poll point, and each return waits for the GIL
+    that the writing thread holds while it makes the CSV's text: up to the default interval,
+    5 ms, about 70 times in Case 1 (its ``wall_time`` 0.42 s against 0.28 s at 0.1 ms,
+    docs/performance.md)."""
+    with _handover_lock:
+        if _handover["depth"] == 0:
+            _handover["saved"] = sys.getswitchinterval()
+            sys.setswitchinterval(HANDOVER_INTERVAL)
+        _handover["depth"] += 1
+    try:
+        yield
+    finally:
+        with _handover_lock:
+            _handover["depth"] -= 1
+            if _handover["depth"] == 0:
+                sys.setswitchinterval(_handover["saved"])
+
+
 QUEUED_BLOCKS = 4
 """Blocks handed over and not yet written, at most (each ``BLOCK_ROWS`` rows)."""
+HELD_BLOCKS = 16
+"""Blocks the recording holds, at most, before its recorder is made (Rerun imported)."""
 _END = object()  # the end of the blocks, for the writing thread
 
 

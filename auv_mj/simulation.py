@@ -65,7 +65,8 @@ from auv_mj.trajectories import get_trajectory
 from auv_mj.usercode import describe
 
 BLOCK_ROWS = 2000  # logged rows per block handed to the sinks
-POLL_STEPS = 100  # stop() is polled at least every this many steps (about 5 ms of wall time)
+POLL_STEPS = 100  # the Python loop polls stop() at least every this many steps (about 2 ms)
+NATIVE_POLL_STEPS = 2000  # and the compiled loop (about 3 ms: each return waits for the GIL)
 
 Block = Mapping[str, np.ndarray]
 
@@ -180,7 +181,8 @@ def run(
 
     ``sink(block)`` receives the logged samples in blocks of at most :data:`BLOCK_ROWS` rows
     as the run goes (fresh arrays: a sink may keep them); ``progress(t)`` is called about
-    every 2 % of the run; ``stop()`` is polled at least every :data:`POLL_STEPS` steps and ends
+    every 2 % of the run; ``stop()`` is polled at least every :data:`POLL_STEPS` steps
+    (:data:`NATIVE_POLL_STEPS` on the compiled loop: a few ms of wall time either way) and ends
     the run early (status ``interrupted``) when it returns True. The run also stops, status
     ``diverged``, when the state becomes non-finite or a speed exceeds :data:`SPEED_LIMIT`,
     when the command becomes non-finite or exceeds :data:`INPUT_LIMIT`, or when MuJoCo flags
@@ -241,11 +243,11 @@ def run(
     return result()
 
 
-def _polling(scenario: Scenario) -> tuple[int, int]:
+def _polling(scenario: Scenario, poll_steps: int = POLL_STEPS) -> tuple[int, int]:
     """(report_every, poll_every): the steps between progress reports (about 2 % of the run)
     and between polls of stop()."""
     report_every = max(1, round(scenario.t_end / scenario.timestep) // 50)
-    return report_every, min(report_every, POLL_STEPS)
+    return report_every, min(report_every, poll_steps)
 
 
 def _diverged(loop: _Progress, meas, reset: bool, mj_warnings: list[str]) -> None:
@@ -259,7 +261,7 @@ def _compiled_steps(scenario, compiled, controller, blocks, loop, mj_warnings, p
     """The compiled loop: the driver steps between return points (a full block, a poll
     point, the end, a divergence) and this acts on each, as the Python loop does."""
     dt = scenario.timestep
-    report_every, poll_every = _polling(scenario)
+    report_every, poll_every = _polling(scenario, NATIVE_POLL_STEPS)
     step_first, next_report = False, 0
     polled = stop is not None or progress is not None
     while True:

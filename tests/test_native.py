@@ -354,7 +354,10 @@ def test_mujocos_reset_is_found_by_the_compiled_loop_too():
 
 
 @pytest.mark.parametrize("name, log_interval", [("case1", 0.005), ("case1_6dof", 0.01)])
-def test_stop_and_blocks_fall_on_the_same_steps(name, log_interval):
+def test_stop_and_blocks_fall_on_the_same_steps(name, log_interval, monkeypatch):
+    # the compiled loop polls less often by default (NATIVE_POLL_STEPS, about the same wall
+    # time between polls): at the Python loop's interval both stop on the same step
+    monkeypatch.setattr(simulation, "NATIVE_POLL_STEPS", simulation.POLL_STEPS)
     polls = []
 
     def stop():
@@ -371,6 +374,7 @@ def test_stop_and_blocks_fall_on_the_same_steps(name, log_interval):
     python, compiled = runs
     assert compiled.engine[0] == "native"
     assert python.status == "interrupted" and python.steps == 36 * simulation.POLL_STEPS
+    assert compiled.steps == python.steps
     _assert_same(python, compiled)
     sizes = [[len(b["t"]) for b in blocks[e]] for e in blocks]
     assert sizes[0] == sizes[1] and sizes[0][0] == simulation.BLOCK_ROWS

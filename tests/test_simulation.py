@@ -109,7 +109,8 @@ def test_mujocos_silent_reset_after_an_unstable_acceleration_is_diverged(monkeyp
     assert result.steps == steps_to(0.5) + 2  # huge at the step after 0.5 s, reset in the next
 
 
-def test_stop_is_polled_often_whatever_the_length_of_the_run():
+@pytest.mark.parametrize("engine", ["python", "native"])
+def test_stop_is_polled_often_whatever_the_length_of_the_run(engine):
     calls = []
 
     def stop() -> bool:
@@ -117,9 +118,11 @@ def test_stop_is_polled_often_whatever_the_length_of_the_run():
         return len(calls) > 1
 
     times = []
-    scenario = builtin("case1", ("t_end", CASE1_10X))
+    scenario = builtin("case1", ("t_end", CASE1_10X), ("simulation.engine", engine))
     result = simulation.run(scenario, stop=stop, progress=times.append, sink=lambda b: None)
-    assert result.status == "interrupted" and result.steps == simulation.POLL_STEPS
+    assert result.engine[0] == engine and result.status == "interrupted"
+    every = {"python": simulation.POLL_STEPS, "native": simulation.NATIVE_POLL_STEPS}[engine]
+    assert result.steps == every  # the second poll: at most a few ms of wall time apart
     assert times == [0.0]
     # and progress is reported every 2 % of the run, whatever the polling
     times.clear()

@@ -19,8 +19,10 @@ the fin commands and the ideal wrench into the 6-DOF hydrodynamics' context, the
 step and logs the current's columns (:func:`auv_mj.current_step.current_columns`), as the
 Python loop does. A driver returns to
 Python when a block of rows is full, at every ``stop``/progress poll point and when the run
-ends, so :mod:`auv_mj.simulation` hands blocks to the sinks and polls ``stop()`` at exactly
-the steps the Python loop does.
+ends, so :mod:`auv_mj.simulation` hands blocks to the sinks at exactly the steps the Python
+loop does, and polls ``stop()`` at the multiples of its poll interval (the Python loop's,
+:data:`auv_mj.simulation.POLL_STEPS`, gives the same steps; by default it polls every
+:data:`auv_mj.simulation.NATIVE_POLL_STEPS`, each return waiting for the GIL).
 """
 
 from __future__ import annotations
