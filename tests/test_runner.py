@@ -7,12 +7,18 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
+import threading
 
 import mujoco
+import numpy as np
 import pytest
+from auv_mj.viz.recording import summarize
 from helpers import AUV, QUIET, metrics_of, one_line, run_cli
 
-from auv_mj import outdir, outputs
+from auv_mj import outdir, outputs, runner
+from auv_mj.scenario import load
+from auv_mj.simulation import BLOCK_ROWS, schema_for
 
 
 @pytest.mark.parametrize("failing", ["csv", "recording"])
@@ -72,3 +78,53 @@ def test_same_scenario_and_seed_give_identical_outputs_across_runs_and_processes
     assert all(m == metrics[0] for m in metrics)
     scenario = [(f / "scenario.toml").read_bytes() for f in folders]
     assert all(s == scenario[0] for s in scenario)
+
+
+@pytest.mark.parametrize("blocks", [3, runner.HELD_BLOCKS + 4])
+def test_the_recording_starts_after_the_loop_or_when_its_held_blocks_are_full(
+    tmp_path, monkeypatch, blocks
+):
+    """Rerun is imported (the recorder made) once the loop has ended, or as soon as more than
+    HELD_BLOCKS blocks wait for it: memory stays bounded, and every block is recorded."""
+    scenario = load("case1", [("t_end", blocks * BLOCK_ROWS * 0.05)])
+    made_after = []  # the CSV's blocks written when the recorder was made
+    real = runner._recorder
+    monkeypatch.setattr(runner, "_recorder", lambda *a: made_after.append(written[0]) or real(*a))
+    written = [0]
+    write = outputs.CsvStream.__call__
+
+    def counted(self, block):
+        write(self, block)
+        written[0] += 1
+
+    monkeypatch.setattr(outputs.CsvStream, "__call__", counted)
+    sinks = runner.RunSinks(scenario, tmp_path, runner.run_info(scenario))
+    names = schema_for(scenario).names
+    for i in range(blocks):
+        t = (i * BLOCK_ROWS + np.arange(BLOCK_ROWS)) * 0.05
+        sinks({n: t if n == "t" else np.zeros(BLOCK_ROWS) for n in names})
+    sinks.close()
+    assert sinks.finish_recording({}, "ok")
+    assert made_after == [min(blocks, runner.HELD_BLOCKS + 1)]
+    end = summarize(tmp_path / "recording.rrd")["time_range"][1]
+    assert end == pytest.approx((blocks * BLOCK_ROWS - 1) * 0.05)
+
+
+def test_the_switch_interval_is_short_while_any_run_steps_and_restored_after():
+    before = sys.getswitchinterval()
+    inside, release = threading.Event(), threading.Event()
+
+    def other_run():
+        with runner.prompt_handover():
+            inside.set()
+            release.wait(10)
+
+    with runner.prompt_handover():
+        assert sys.getswitchinterval() == pytest.approx(runner.HANDOVER_INTERVAL)
+        thread = threading.Thread(target=other_run)
+        thread.start()
+        inside.wait(10)
+    assert sys.getswitchinterval() == pytest.approx(runner.HANDOVER_INTERVAL)  # still one
+    release.set()
+    thread.join()
+    assert sys.getswitchinterval() == before
