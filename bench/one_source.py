@@ -8,8 +8,9 @@ which come from the same moments, rather than the absolute times):
 
 - ``floor``: bare ``mj_step`` in MuJoCo's own loop (``nstep``), Case 1's model and step;
 - ``case1``: Case 1's closed loop (CT), no sinks, compiled (``RunResult.wall_time``);
-- ``case1_sinks``: the same with the CSV and figure-series sinks ``auv-mj run`` streams to
-  (what ``metrics.json``'s ``wall_time`` measures, without the recording);
+- ``case1_sinks``: the same with every sink ``auv-mj run`` streams to (``runner.simulate_into``:
+  the CSV, the recording, the metrics and the figures' series; what ``metrics.json``'s
+  ``wall_time`` measures; the figures are drawn after it, here);
 - ``los_pid``: ``examples/los_pid.toml`` (a user's controller, outside the package), no sinks;
 - ``current``: ``case1_current`` (an ocean current, compiled as every kind is), no sinks;
 - ``floor6``, ``six``: bare ``mj_step`` RK4 at 10 ms on ``remus100_6dof`` and the compiled
@@ -34,7 +35,7 @@ from pathlib import Path
 
 import mujoco
 
-from auv_mj import outputs, scenario, simulation
+from auv_mj import runner, scenario, simulation
 from auv_mj.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,20 +54,13 @@ def floor(sc, n: int) -> float:
 
 def closed(sc, sinks: bool = False) -> float:
     """Seconds per step of ``sc``'s closed loop (its own wall_time)."""
-    if not sinks:
-        result = simulation.run(sc, keep_columns=False)
-    else:
-        names = simulation.schema_for(sc).names
+    if sinks:  # what `auv-mj run` writes, its figures drawn here (not in wall_time)
         with tempfile.TemporaryDirectory(prefix="auv_mj_bench_") as tmp:
-            csv = outputs.CsvStream(Path(tmp) / "timeseries.csv", names)
-            series = outputs.FigureSeries(names, simulation.expected_rows(sc))
-
-            def sink(block):
-                csv(block)
-                series(block)
-
-            result = simulation.run(sc, sink=sink)
-            csv.close()
+            values = runner.simulate_into(sc, Path(tmp), record=True, quiet=True, alongside=False)
+        if values["status"] != "ok":
+            raise RuntimeError(f"{sc.name}: {values['status']} {values['message']}")
+        return values["wall_time"] / values["steps"]
+    result = simulation.run(sc, keep_columns=False)
     if result.status != "ok":
         raise RuntimeError(f"{sc.name}: {result.status} {result.message}")
     return result.wall_time / result.steps
@@ -133,8 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     for label, value, target in ratios:
         print(f"{label:<40} {value:.2f}  (target <= {target})")
     print(f"first run, empty cache (case1)          {install:.1f} s")
-    print(f"a new controller's first run (los_pid)  {first:.1f} s, {first - cached:.1f} s of it "
-          "compiling (target <= 10)")
+    print(
+        f"a new controller's first run (los_pid)  {first:.1f} s, {first - cached:.1f} s of it "
+        "compiling (target <= 10)"
+    )
     print(f"cached los_pid - cached case1, a process {cached - cached_ct:+.2f} s (target <= 0.5)")
     return 0
 
