@@ -292,7 +292,8 @@ def _compiled_steps(scenario, compiled, controller, blocks, loop, mj_warnings, p
             break
         if progress is not None and loop.k >= next_report:
             progress(loop.t)
-            next_report = loop.k + report_every
+            # the next 2 % mark (a return point is up to NATIVE_POLL_STEPS past a mark)
+            next_report = (loop.k // report_every + 1) * report_every
         if stop is not None and loop.k % poll_every == 0 and stop():
             loop.status, loop.message = "interrupted", f"interrupted at t = {loop.t:.3f} s"
             break

@@ -131,6 +131,18 @@ def test_stop_is_polled_often_whatever_the_length_of_the_run(engine):
     assert times == pytest.approx(np.arange(50) * 0.4)
 
 
+def test_the_compiled_loop_reports_progress_at_each_2_percent_mark():
+    # Case 1: a mark every 2513 steps, a return from compiled code every 2000
+    times = []
+    scenario = builtin("case1")
+    assert simulation.run(scenario, progress=times.append, keep_columns=False).status == "ok"
+    every = round(scenario.t_end / scenario.timestep) // 50
+    marks = np.arange(50) * every * scenario.timestep
+    late = simulation.NATIVE_POLL_STEPS * scenario.timestep
+    assert len(times) == 50
+    assert np.all(marks - 1e-9 <= times) and np.all(times < marks + late)
+
+
 def test_an_initial_state_beyond_the_limit_is_diverged_at_t0_with_that_cause(tmp_path):
     out = tmp_path / "fast"
     args = ["run", "case1", "--out", str(out), *QUIET, "--set", "initial.velocity=[60.0, 0.0, 0.0]"]
