@@ -286,8 +286,8 @@ class RunSinks:
                     self.csv(block)
                     if self._recording is not None:
                         held.append(block)
-                        if len(held) > HELD_BLOCKS:
-                            self._record(held)
+                        if self.recorder is not None or len(held) > HELD_BLOCKS:
+                            self._record(held)  # once made, each block as it comes
                 except BaseException as exc:  # raised on the run's thread
                     self._error = exc
         if self._error is None and self._recording is not None:

@@ -13,7 +13,7 @@ import threading
 import mujoco
 import numpy as np
 import pytest
-from auv_mj.viz.recording import summarize
+from auv_mj.viz.recording import RunRecorder, summarize
 from helpers import AUV, QUIET, metrics_of, one_line, run_cli
 
 from auv_mj import outdir, outputs, runner
@@ -98,6 +98,11 @@ def test_the_recording_starts_after_the_loop_or_when_its_held_blocks_are_full(
         written[0] += 1
 
     monkeypatch.setattr(outputs.CsvStream, "__call__", counted)
+    logged_after = []  # the CSV's blocks written at each block the recording logs
+    log = RunRecorder.log_block
+    monkeypatch.setattr(
+        RunRecorder, "log_block", lambda self, b: logged_after.append(written[0]) or log(self, b)
+    )
     sinks = runner.RunSinks(scenario, tmp_path, runner.run_info(scenario))
     names = schema_for(scenario).names
     for i in range(blocks):
@@ -105,7 +110,10 @@ def test_the_recording_starts_after_the_loop_or_when_its_held_blocks_are_full(
         sinks({n: t if n == "t" else np.zeros(BLOCK_ROWS) for n in names})
     sinks.close()
     assert sinks.finish_recording({}, "ok")
-    assert made_after == [min(blocks, runner.HELD_BLOCKS + 1)]
+    first = min(blocks, runner.HELD_BLOCKS + 1)
+    assert made_after == [first]
+    # the held blocks at once, then each block as it comes
+    assert logged_after == [first] * first + list(range(first + 1, blocks + 1))
     end = summarize(tmp_path / "recording.rrd")["time_range"][1]
     assert end == pytest.approx((blocks * BLOCK_ROWS - 1) * 0.05)
 
