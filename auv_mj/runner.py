@@ -240,10 +240,11 @@ class RunSinks:
     The compiled loop releases the GIL while it steps, so the CSV's text is made while the
     next block is simulated. The recording holds its blocks until :meth:`close` (the loop has
     ended) or until more than :data:`HELD_BLOCKS` wait, and only then is its recorder made
-    and Rerun imported: that import holds the GIL for about 0.5 s, which made before the run
-    delayed the loop's start, and made during it delayed the loop's returns from compiled code
-    (Case 1's ``wall_time`` 1.07 s instead of 0.65 s); made after the loop it overlaps the
-    figures, drawn by then in their own process (docs/performance.md, "The whole command").
+    and Rerun imported (each later block is then recorded as it comes): that import holds the
+    GIL for about 0.5 s, which made before the run delayed the loop's start, and made during
+    it delayed the loop's returns from compiled code (Case 1's ``wall_time`` 1.07 s instead of
+    0.65 s); made after the loop it overlaps the figures, drawn by then in their own process
+    (docs/performance.md, "The whole command").
     A write that fails (the recorder's making included) is raised by the next block handed
     over (the simulation then stops with an :class:`auv_mj.simulation.OutputError`) or by
     :meth:`close`; nothing is written after it. At most :data:`QUEUED_BLOCKS` blocks wait to
