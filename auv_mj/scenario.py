@@ -10,7 +10,6 @@ resolved table, which reproduces the run exactly. The keys are documented in
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 import re
@@ -92,15 +91,27 @@ def defaults_for(
     coefficients of vehicle ``model`` (:mod:`auv_mj.vehicles`) and the ``[current]`` keys of
     current kind ``current`` (:mod:`auv_mj.currents`)."""
     canonical, cls = controllers.resolve(kind, base_dir)
-    table = copy.deepcopy(DEFAULTS)
+    replaced = ("controller", "vehicle", "current")  # set below, in DEFAULTS' order
+    table = {k: None if k in replaced else _copied(v) for k, v in DEFAULTS.items()}
     table["controller"] = {"kind": canonical, **cls.keys()}
     table["vehicle"] = {"model": model, **dataclasses.asdict(vehicles.get(model).params)}
-    table["current"] = {"kind": current, **copy.deepcopy(dict(currents.get(current).keys))}
+    table["current"] = {"kind": current, **_copied(dict(currents.get(current).keys))}
     six = vehicles.get(model).hydrodynamics
     if six is not None:  # a 6-DOF vehicle: its autopilot and allocation, its plant's numbers
         table["six_dof"] = {"allocation": "fins", **dataclasses.asdict(DepthParams())}
         table["hydrodynamics"] = dataclasses.asdict(six)
     return table
+
+
+def _copied(value: Any) -> Any:
+    """A copy of a TOML value: its tables and arrays new, its scalars (immutable) shared;
+    what ``copy.deepcopy`` gives for these types, several times faster (a sweep resolves
+    every run)."""
+    if isinstance(value, dict):
+        return {k: _copied(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copied(v) for v in value]
+    return value
 
 
 def builtin_names() -> list[str]:

@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 from auv_mj import outdir
 from auv_mj.cli import main
-from auv_mj.scenario import DEFAULTS, ScenarioError, load_table, resolve
+from auv_mj.scenario import DEFAULTS, ScenarioError, defaults_for, load_table, resolve
 
 BAD_SETS = [
     (["controller.muu=0.1"], ["'controller.muu'", "did you mean 'mu'", "allowed here"]),
@@ -374,3 +374,28 @@ def test_no_name_places_outputs_outside_their_root(tmp_path, name, capsys):
     scen.write_text(f"name = {json.dumps(name)}\n")
     assert main(["run", str(scen), "--quiet"]) == 2
     assert "'name'" in one_line(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize(
+    "kind, model, current", [("ct", "remus100", "none"), ("smc", "remus100_6dof", "grid")]
+)
+def test_defaults_for_gives_a_table_of_its_own_each_time(kind, model, current):
+    """Every table and array of ``defaults_for``'s result is new: a caller changing one (a
+    scenario's merge does) changes neither the next result nor DEFAULTS."""
+    before = copy.deepcopy(DEFAULTS)
+    first = defaults_for(kind, None, model, current)
+    again = copy.deepcopy(first)
+
+    def spoil(value):
+        if isinstance(value, dict):
+            for v in value.values():
+                spoil(v)
+            value["spoiled"] = True
+        elif isinstance(value, list):
+            for v in value:
+                spoil(v)
+            value.append("spoiled")
+
+    spoil(first)
+    assert defaults_for(kind, None, model, current) == again
+    assert DEFAULTS == before
