@@ -91,8 +91,7 @@ def defaults_for(
     coefficients of vehicle ``model`` (:mod:`auv_mj.vehicles`) and the ``[current]`` keys of
     current kind ``current`` (:mod:`auv_mj.currents`)."""
     canonical, cls = controllers.resolve(kind, base_dir)
-    replaced = ("controller", "vehicle", "current")  # set below, in DEFAULTS' order
-    table = {k: None if k in replaced else _copied(v) for k, v in DEFAULTS.items()}
+    table = _copied(DEFAULTS)
     table["controller"] = {"kind": canonical, **cls.keys()}
     table["vehicle"] = {"model": model, **dataclasses.asdict(vehicles.get(model).params)}
     table["current"] = {"kind": current, **_copied(dict(currents.get(current).keys))}

@@ -106,14 +106,6 @@ def table(results: dict[str, list[dict[str, float]]]) -> str:
     return "\n".join(lines)
 
 
-def floor_s(scenario) -> float:
-    """Bare ``mj_step`` (MuJoCo's own loop) for Case 1's steps, in this process (s)."""
-    from one_source import floor
-
-    n = round(scenario.t_end / scenario.timestep)
-    return floor(scenario, n) * n
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--reps", type=int, default=5)
@@ -129,16 +121,18 @@ def main(argv: list[str] | None = None) -> int:
         trees[label] = (Path(tree).resolve() if tree else ROOT, {name: value})
     sys.path.insert(0, str(ROOT / "bench"))
     import measure
+    from one_source import floor as floor_per_step
 
     from auv_mj.scenario import load
 
     scenario = load("case1")
+    steps = round(scenario.t_end / scenario.timestep)
     for tree, env in trees.values():
         one_run(tree, env, args.nice, False)  # warm-up: the numba cache and the file cache
     load_before = os.getloadavg()
     results: dict[str, list[dict[str, float]]] = {n: [] for n in trees}
     for _ in range(args.reps):
-        floor = floor_s(scenario)
+        floor = floor_per_step(scenario, steps) * steps  # bare mj_step, in this process
         for name, (tree, env) in trees.items():
             row = one_run(tree, env, args.nice, False)
             row["x_floor"] = row["wall_time"] / floor
@@ -147,7 +141,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average {loads} (1, 5, 15 min, before and after), {args.reps} reps")
     print(table(results))
 
-    scenario = load("case1")
     measure.outputs_breakdown(scenario)  # warm-up: the first run in a process loads more
     runs = [measure.outputs_breakdown(scenario) for _ in range(args.reps)]
     print("\n| part of simulate_into (in process), s, median | s |\n|---|---|")
